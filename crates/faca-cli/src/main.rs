@@ -1,0 +1,228 @@
+//! `faca`: fair and agile multi-robot collision avoidance, from the command line.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use faca_core::planner::Planner;
+use faca_core::presets::Preset;
+use faca_core::result::RunResult;
+use faca_core::scenario::Scenario;
+use faca_core::sim::Simulation;
+use faca_planners::{Faca, FacaParams};
+
+mod summary;
+
+/// Fair and agile multi-robot collision avoidance with dynamic priorities:
+/// the FACA planner, negotiation of right of way, a deterministic simulator
+/// and the paper's metrics.
+#[derive(Debug, Parser)]
+#[command(name = "faca", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one scenario and print its metrics, arrivals and dialogues.
+    ///
+    /// With no arguments: preset `gap`, 8 agents, rule negotiation, seed 0.
+    Run(RunArgs),
+    /// Print a preset as a scenario file (TOML), to edit or to keep.
+    Scenario(ScenarioArgs),
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum PresetArg {
+    /// The paper's arc, no obstacle.
+    Free,
+    /// The arc with a circular obstacle (radius 5 m) at the centre.
+    Obstacle,
+    /// The arc with a wall at x = 0 and one 0.5 m gap.
+    Gap,
+    /// Agents evenly round a whole circle, swapping to the antipodes.
+    Circle,
+}
+
+impl From<PresetArg> for Preset {
+    fn from(p: PresetArg) -> Self {
+        match p {
+            PresetArg::Free => Preset::Free,
+            PresetArg::Obstacle => Preset::Obstacle,
+            PresetArg::Gap => Preset::Gap,
+            PresetArg::Circle => Preset::Circle,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum PlannerArg {
+    /// The paper's roundabout potential field.
+    Faca,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum NegotiatorArg {
+    /// No negotiation: every robot believes all others have its priority.
+    None,
+    /// Offline, deterministic dialogue: higher priority wins, ties by
+    /// distance to goal, then id.
+    Rule,
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// Scenario file (TOML). Without it, a preset is run.
+    #[arg(value_name = "SCENARIO.toml", conflicts_with = "preset")]
+    scenario: Option<PathBuf>,
+    /// Built-in scenario to run when no file is given [default: gap].
+    #[arg(long, value_enum)]
+    preset: Option<PresetArg>,
+    /// Number of agents of the preset [default: 8].
+    #[arg(long, value_name = "N", conflicts_with = "scenario")]
+    agents: Option<usize>,
+    /// Seed of the priority draws; the same seed gives the same run.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Local planner.
+    #[arg(long, value_enum, default_value = "faca")]
+    planner: PlannerArg,
+    /// Negotiation backend.
+    #[arg(long, value_enum, default_value = "rule")]
+    negotiator: NegotiatorArg,
+    /// Write the whole run (scenario, parameters, per-agent results,
+    /// metrics, transcripts) as JSON.
+    #[arg(long, value_name = "OUT.json")]
+    json: Option<PathBuf>,
+    /// Write every step as CSV: t,agent,x,y,vx,vy.
+    #[arg(long, value_name = "OUT.csv")]
+    trace: Option<PathBuf>,
+    /// Worker threads for planning (results do not depend on it)
+    /// [default: all cores].
+    #[arg(long, value_name = "T")]
+    threads: Option<usize>,
+    /// Print only the metrics table.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct ScenarioArgs {
+    /// The preset to print.
+    #[arg(long, value_enum, default_value = "gap")]
+    preset: PresetArg,
+    /// Number of agents.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    agents: usize,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run(args) => run(args),
+        Command::Scenario(args) => {
+            let s = Preset::from(args.preset)
+                .try_build(args.agents)
+                .map_err(anyhow::Error::msg)?;
+            print!("{}", s.to_toml());
+            Ok(())
+        }
+    }
+}
+
+fn load_scenario(args: &RunArgs) -> Result<Scenario> {
+    match &args.scenario {
+        Some(path) => Ok(Scenario::from_file(path)?),
+        None => {
+            let preset = Preset::from(args.preset.unwrap_or(PresetArg::Gap));
+            let s = preset
+                .try_build(args.agents.unwrap_or(8))
+                .map_err(anyhow::Error::msg)?;
+            s.validate()?;
+            Ok(s)
+        }
+    }
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    if let Some(t) = args.threads {
+        if t == 0 {
+            bail!("--threads 0: need at least one thread");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("cannot start the thread pool")?;
+    }
+    let scenario = load_scenario(&args)?;
+    let negotiator = match args.negotiator {
+        NegotiatorArg::None => faca_negotiation::by_name("none"),
+        NegotiatorArg::Rule => faca_negotiation::by_name("rule"),
+    }
+    .context("negotiator not built in")?;
+    let mut trace = match &args.trace {
+        Some(p) => Some(BufWriter::new(
+            File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
+    let started = Instant::now();
+    let result = match args.planner {
+        PlannerArg::Faca => {
+            let params: FacaParams = scenario.planner_params("faca")?;
+            let planner = Faca::new(params).map_err(anyhow::Error::msg)?;
+            let sim = Simulation::new(scenario, planner, negotiator, args.seed)?;
+            drive(sim, trace.as_mut())?
+        }
+    };
+    let wall = started.elapsed().as_secs_f64();
+    if let Some(mut t) = trace {
+        t.flush().context("cannot write the trace")?;
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&result).context("cannot serialise the run")?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let mut out = std::io::stdout().lock();
+    summary::print(&mut out, &result, wall, args.quiet).context("cannot write to stdout")?;
+    Ok(())
+}
+
+/// Steps the simulation to its end, streaming the trace if asked.
+fn drive<P: Planner>(mut sim: Simulation<P>, mut trace: Option<&mut BufWriter<File>>) -> Result<RunResult> {
+    let write_rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
+        let t = sim.time();
+        for a in sim.agents() {
+            writeln!(out, "{t},{},{},{},{},{}", a.id, a.pos.x, a.pos.y, a.vel.x, a.vel.y)?;
+        }
+        Ok(())
+    };
+    if let Some(out) = trace.as_deref_mut() {
+        writeln!(out, "t,agent,x,y,vx,vy").context("cannot write the trace")?;
+        write_rows(&sim, out).context("cannot write the trace")?;
+    }
+    while !sim.is_done() {
+        sim.step();
+        if let Some(out) = trace.as_deref_mut() {
+            write_rows(&sim, out).context("cannot write the trace")?;
+        }
+    }
+    Ok(sim.finish())
+}

@@ -1,0 +1,361 @@
+//! FACA: the paper's "roundabout" artificial potential field (method.md
+//! sections 4 to 6).
+
+use serde::{Deserialize, Serialize};
+
+use faca_core::geometry::{EPS, Vec2, unit, xi};
+use faca_core::planner::{AgentView, Planner};
+
+/// FACA's parameters. Every field has a serde default and can be set from a
+/// scenario file under `[planner.faca]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FacaParams {
+    /// `kappa^A`: attractive gain (force units; only ratios between gains
+    /// matter, because the force sets the heading, not the speed).
+    pub k_a: f64,
+    /// `phi^A < 0`: attractive spread (1/m^2). `F_A = k_a (1 - exp(phi_a d^2)) e`.
+    pub phi_a: f64,
+    /// `c > 0`: decay of the attraction toward a gap subgoal (1/m^2),
+    /// `k_a (1 - exp(-c d^2))`.
+    pub c_subgoal: f64,
+    /// `kappa^R`: gain of the tangential repulsion between agents.
+    pub k_r: f64,
+    /// `phi^R > 0`: its spread (1/m^2), `k_r exp(-phi_r d_ij^2)`, with
+    /// `d_ij` surface to surface.
+    pub phi_r: f64,
+    /// `kappa^O`: gain of the tangential repulsion from obstacles and walls.
+    pub k_o: f64,
+    /// `phi^O > 0`: its spread (1/m^2), in the distance to the boundary.
+    pub phi_o: f64,
+    /// Obstacles and walls act within this distance of their boundary (m).
+    pub obstacle_range: f64,
+    /// Below this distance to the final goal the agent slows down
+    /// proportionally (m).
+    pub slow_radius: f64,
+    /// `y_min`: least yield factor, the slowest a robot goes (as a fraction
+    /// of `v_max`) when giving way to a higher-priority one.
+    pub yield_min: f64,
+    /// `beta_max`: the largest smoothing weight on the previous velocity.
+    pub beta_max: f64,
+    /// Length over which smoothing fades with the distance to the nearest
+    /// obstacle or wall, `beta = beta_max exp(-dist / blend_length)` (m).
+    pub blend_length: f64,
+    /// Largest heading change per second (rad/s); none if absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_turn_rate: Option<f64>,
+    /// Contact guard (a departure from the paper, see [`Faca`]): the least
+    /// distance the agent keeps from obstacle and wall boundaries (m).
+    /// Negative disables the guard.
+    pub clearance: f64,
+}
+
+impl Default for FacaParams {
+    fn default() -> Self {
+        Self {
+            k_a: 1.0,
+            phi_a: -0.5,
+            c_subgoal: 0.5,
+            k_r: 2.0,
+            phi_r: 0.1,
+            k_o: 1.5,
+            phi_o: 0.5,
+            obstacle_range: 3.0,
+            slow_radius: 1.0,
+            yield_min: 0.2,
+            beta_max: 0.6,
+            blend_length: 1.0,
+            max_turn_rate: None,
+            clearance: 0.02,
+        }
+    }
+}
+
+impl FacaParams {
+    /// Refuses parameters the method cannot use, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let checks: [(&str, f64, bool); 12] = [
+            ("k_a", self.k_a, self.k_a > 0.0),
+            ("phi_a", self.phi_a, self.phi_a < 0.0),
+            ("c_subgoal", self.c_subgoal, self.c_subgoal > 0.0),
+            ("k_r", self.k_r, self.k_r >= 0.0),
+            ("phi_r", self.phi_r, self.phi_r > 0.0),
+            ("k_o", self.k_o, self.k_o >= 0.0),
+            ("phi_o", self.phi_o, self.phi_o > 0.0),
+            ("obstacle_range", self.obstacle_range, self.obstacle_range >= 0.0),
+            ("slow_radius", self.slow_radius, self.slow_radius >= 0.0),
+            ("yield_min", self.yield_min, (0.0..=1.0).contains(&self.yield_min)),
+            ("beta_max", self.beta_max, (0.0..1.0).contains(&self.beta_max)),
+            ("blend_length", self.blend_length, self.blend_length > 0.0),
+        ];
+        for (name, v, ok) in checks {
+            if !v.is_finite() || !ok {
+                return Err(format!("planner.faca.{name} = {v} is out of range"));
+            }
+        }
+        if let Some(r) = self.max_turn_rate
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(format!("planner.faca.max_turn_rate = {r} must be > 0"));
+        }
+        if !self.clearance.is_finite() {
+            return Err(format!("planner.faca.clearance = {} is not finite", self.clearance));
+        }
+        Ok(())
+    }
+}
+
+/// The FACA planner.
+///
+/// Per step, for agent `i` with target `g` (goal, or the gap centre while
+/// its straight path still crosses a wall):
+///
+/// 1. `F = F_A + sum_j F_R(j) + sum_o F_O(o)`, with the exponential
+///    attraction, the tangential repulsion `xi u_ij` scaled by the believed
+///    priority ratio `rho_hat_j / rho_hat_i` (only for neighbours in
+///    conflict) and the tangential obstacle/wall terms signed toward the
+///    target.
+/// 2. Heading `theta* = atan2(F)`; speed `v_max min(1, d/slow_radius) y`
+///    with the yield factor `y = clamp(1 / max_j ratio_j, y_min, 1)`.
+/// 3. Smoothing `v = beta v_prev + (1 - beta) v_cmd`, `beta` growing near
+///    obstacles and walls; `|v| <= v_max`.
+///
+/// Departures from method.md, all documented in the README:
+/// - A **contact guard** ([`faca_core::world::StaticWorld::guard_velocity`])
+///   limits the velocity component into an obstacle or wall so the agent
+///   never enters one. A purely tangential field cannot stop an agent whose
+///   target lies behind a boundary from drifting into it; the guard only
+///   removes inward motion within one step of contact. Set `clearance < 0`
+///   to disable it.
+/// - Distances in the exponentials are surface to surface (they equal the
+///   paper's centre distances for point agents).
+/// - The slow-down near the target uses the distance to the final goal, not
+///   to a gap subgoal, so agents do not brake in front of a gap.
+#[derive(Debug, Clone, Default)]
+pub struct Faca {
+    /// Parameters.
+    pub params: FacaParams,
+}
+
+impl Faca {
+    /// FACA with the given parameters (validated).
+    pub fn new(params: FacaParams) -> Result<Self, String> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// The total force on the agent and the largest believed priority ratio
+    /// among neighbours in conflict.
+    pub fn force(&self, view: &AgentView<'_>) -> (Vec2, f64, f64) {
+        let p = &self.params;
+        let me = view.agent;
+        let target = view.world.route_target(me.pos, me.goal);
+        let to = target.point - me.pos;
+        let d = to.length();
+        let e = unit(to).unwrap_or(Vec2::ZERO);
+        let spread = if target.is_subgoal { -p.c_subgoal } else { p.phi_a };
+        let mut f = e * (p.k_a * (1.0 - (spread * d * d).exp()));
+
+        let mut max_ratio = 1.0_f64;
+        for n in view.neighbours.iter().filter(|n| n.conflict) {
+            let rel = me.pos - n.pos;
+            // Coincident agents: a fixed direction by index order.
+            let u = unit(rel).unwrap_or(if view.index < n.index {
+                Vec2::X
+            } else {
+                -Vec2::X
+            });
+            let dij = (rel.length() - me.radius - n.radius).max(0.0);
+            let ratio = n.priority_ratio;
+            f += xi(u) * (ratio * p.k_r * (-p.phi_r * dij * dij).exp());
+            max_ratio = max_ratio.max(ratio);
+        }
+
+        let mut nearest = f64::INFINITY;
+        let mut tangential = |normal: Vec2, tangent: Vec2, dist: f64| {
+            nearest = nearest.min(dist);
+            if dist > p.obstacle_range {
+                return;
+            }
+            let s = tangent.dot(e);
+            // Toward the target; a tie goes the way `xi` turns.
+            let sign = if s.abs() > EPS {
+                s.signum()
+            } else if tangent.dot(xi(normal)) >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
+            f += tangent * (sign * p.k_o * (-p.phi_o * dist * dist).exp());
+        };
+        for o in view.world.obstacles() {
+            let rel = me.pos - o.center;
+            let normal = unit(rel).unwrap_or(Vec2::X);
+            let dist = rel.length() - o.radius - me.radius;
+            tangential(normal, normal.perp(), dist);
+        }
+        for s in view.world.solid_segments() {
+            let q = s.nearest_point(me.pos);
+            let dir = s.direction();
+            let normal = unit(me.pos - q).unwrap_or(xi(dir));
+            let dist = (me.pos - q).length() - me.radius;
+            tangential(normal, dir, dist);
+        }
+        (f, max_ratio, nearest)
+    }
+}
+
+impl Planner for Faca {
+    type Memory = ();
+
+    fn name(&self) -> &str {
+        "faca"
+    }
+
+    fn params(&self) -> serde_json::Value {
+        serde_json::to_value(&self.params).unwrap_or_default()
+    }
+
+    fn plan(&self, view: &AgentView<'_>, _: &mut ()) -> Vec2 {
+        let p = &self.params;
+        let me = view.agent;
+        let (f, max_ratio, nearest) = self.force(view);
+        let goal_dist = (me.goal - me.pos).length();
+        if goal_dist <= EPS {
+            return Vec2::ZERO;
+        }
+        let mut heading = if f.length() > EPS {
+            f.y.atan2(f.x)
+        } else {
+            let to = me.goal - me.pos;
+            to.y.atan2(to.x)
+        };
+        if let Some(rate) = p.max_turn_rate
+            && me.vel.length() > EPS
+        {
+            let current = me.vel.y.atan2(me.vel.x);
+            let mut delta = heading - current;
+            delta = (delta + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let max = rate * view.dt;
+            heading = current + delta.clamp(-max, max);
+        }
+        let y = (1.0 / max_ratio).clamp(p.yield_min, 1.0);
+        let slow = if p.slow_radius > 0.0 {
+            (goal_dist / p.slow_radius).min(1.0)
+        } else {
+            1.0
+        };
+        let speed = me.max_speed * slow * y;
+        let cmd = Vec2::new(heading.cos(), heading.sin()) * speed;
+        let beta = if nearest.is_finite() {
+            p.beta_max * (-nearest.max(0.0) / p.blend_length).exp()
+        } else {
+            0.0
+        };
+        let mut v = (me.vel * beta + cmd * (1.0 - beta)).clamp_length_max(me.max_speed);
+        if p.clearance >= 0.0 {
+            v = view
+                .world
+                .guard_velocity(me.pos, v, me.radius, p.clearance, view.dt);
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faca_core::params::ConflictParams;
+    use faca_core::planner::{AgentState, Neighbour};
+    use faca_core::world::StaticWorld;
+
+    fn agent(pos: Vec2, goal: Vec2) -> AgentState {
+        AgentState {
+            id: 0,
+            pos,
+            vel: Vec2::ZERO,
+            goal,
+            radius: 0.0,
+            max_speed: 2.0,
+            priority: 3.0,
+        }
+    }
+
+    fn neighbour(pos: Vec2, ratio: f64) -> Neighbour {
+        Neighbour {
+            index: 1,
+            id: 1,
+            pos,
+            vel: Vec2::ZERO,
+            radius: 0.0,
+            arrived: false,
+            conflict: true,
+            priority_ratio: ratio,
+        }
+    }
+
+    fn plan(me: &AgentState, nbs: &[Neighbour], world: &StaticWorld) -> Vec2 {
+        let cp = ConflictParams::default();
+        let view = AgentView {
+            index: 0,
+            agent: me,
+            neighbours: nbs,
+            world,
+            conflict: &cp,
+            time: 0.0,
+            dt: 0.05,
+        };
+        Faca::default().plan(&view, &mut ())
+    }
+
+    #[test]
+    fn attraction_is_exponential_and_zero_at_the_goal() {
+        let w = StaticWorld::default();
+        let me = agent(Vec2::ZERO, Vec2::new(2.0, 0.0));
+        let cp = ConflictParams::default();
+        let view = AgentView {
+            index: 0,
+            agent: &me,
+            neighbours: &[],
+            world: &w,
+            conflict: &cp,
+            time: 0.0,
+            dt: 0.05,
+        };
+        let (f, _, _) = Faca::default().force(&view);
+        assert!((f.x - (1.0 - (-0.5f64 * 4.0).exp())).abs() < 1e-12 && f.y == 0.0);
+        let at_goal = agent(Vec2::new(2.0, 0.0), Vec2::new(2.0, 0.0));
+        assert_eq!(plan(&at_goal, &[], &w), Vec2::ZERO);
+    }
+
+    #[test]
+    fn repulsion_is_tangential_and_scaled_by_priority() {
+        let w = StaticWorld::default();
+        let me = agent(Vec2::ZERO, Vec2::new(10.0, 0.0));
+        // Neighbour straight ahead: u_ij = -x, xi(-x) = +y: turn left.
+        let v = plan(&me, &[neighbour(Vec2::new(1.0, 0.0), 1.0)], &w);
+        assert!(v.y > 0.0, "{v}");
+        let stronger = plan(&me, &[neighbour(Vec2::new(1.0, 0.0), 3.0)], &w);
+        assert!(stronger.y / stronger.x > v.y / v.x, "more deviation for a higher-priority neighbour");
+        // ... and the lower-priority agent yields speed.
+        assert!((stronger.length() - 2.0 / 3.0).abs() < 1e-9, "{}", stronger.length());
+    }
+
+    #[test]
+    fn no_nan_for_coincident_agents() {
+        let w = StaticWorld::default();
+        let me = agent(Vec2::ZERO, Vec2::new(10.0, 0.0));
+        let v = plan(&me, &[neighbour(Vec2::ZERO, 1.0)], &w);
+        assert!(v.is_finite() && v.length() > 0.0, "{v}");
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        let p = FacaParams {
+            phi_a: 0.5,
+            ..Default::default()
+        };
+        assert!(p.validate().unwrap_err().contains("phi_a"));
+    }
+}

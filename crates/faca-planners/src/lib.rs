@@ -1,0 +1,8 @@
+//! # faca-planners
+//!
+//! Local planners behind [`faca_core::planner::Planner`]. This crate holds
+//! FACA, the paper's roundabout potential field.
+
+pub mod faca;
+
+pub use faca::{Faca, FacaParams};
