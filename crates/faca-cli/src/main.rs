@@ -107,6 +107,10 @@ struct RunArgs {
     /// [default: all cores].
     #[arg(long, value_name = "T")]
     threads: Option<usize>,
+    /// Override a scenario value, e.g. `--set conflict.distance=4` or
+    /// `--set planner.faca.k_r=1.5` (repeatable; TOML values).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
     /// Print only the metrics table.
     #[arg(long, short)]
     quiet: bool,
@@ -147,17 +151,18 @@ fn dispatch(cli: Cli) -> Result<()> {
 }
 
 fn load_scenario(args: &RunArgs) -> Result<Scenario> {
-    match &args.scenario {
-        Some(path) => Ok(Scenario::from_file(path)?),
+    let base = match &args.scenario {
+        Some(path) => Scenario::from_file(path)?,
         None => {
             let preset = Preset::from(args.preset.unwrap_or(PresetArg::Gap));
             let s = preset
                 .try_build(args.agents.unwrap_or(8))
                 .map_err(anyhow::Error::msg)?;
             s.validate()?;
-            Ok(s)
+            s
         }
-    }
+    };
+    Ok(base.with_overrides(&args.overrides)?)
 }
 
 fn run(args: RunArgs) -> Result<()> {
@@ -206,11 +211,18 @@ fn run(args: RunArgs) -> Result<()> {
 }
 
 /// Steps the simulation to its end, streaming the trace if asked.
-fn drive<P: Planner>(mut sim: Simulation<P>, mut trace: Option<&mut BufWriter<File>>) -> Result<RunResult> {
+fn drive<P: Planner>(
+    mut sim: Simulation<P>,
+    mut trace: Option<&mut BufWriter<File>>,
+) -> Result<RunResult> {
     let write_rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
         let t = sim.time();
         for a in sim.agents() {
-            writeln!(out, "{t},{},{},{},{},{}", a.id, a.pos.x, a.pos.y, a.vel.x, a.vel.y)?;
+            writeln!(
+                out,
+                "{t},{},{},{},{},{}",
+                a.id, a.pos.x, a.pos.y, a.vel.x, a.vel.y
+            )?;
         }
         Ok(())
     };

@@ -29,7 +29,10 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
         agent_steps as f64 / wall_s.max(1e-9)
     )?;
     let rows: Vec<(&str, String)> = vec![
-        ("success", format!("{} ({}/{} arrived)", m.success, m.arrived, m.agents)),
+        (
+            "success",
+            format!("{} ({}/{} arrived)", m.success, m.arrived, m.agents),
+        ),
         ("ttg_mean (s)", opt(m.ttg_mean, 2)),
         ("makespan (s)", opt(m.makespan, 2)),
         ("mmd (m)", opt(m.mmd, 3)),
@@ -43,7 +46,10 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
         ("fairness_violations", m.fairness_violations.to_string()),
         (
             "negotiations",
-            format!("{} ({} agreed, {} messages)", m.negotiations, m.agreements, m.messages),
+            format!(
+                "{} ({} agreed, {} messages)",
+                m.negotiations, m.agreements, m.messages
+            ),
         ),
     ];
     writeln!(out, "{:<22} value", "metric")?;
@@ -77,7 +83,8 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
             a.role,
             a.initial_priority,
             a.final_priority,
-            a.arrival_time.map_or_else(|| "never".into(), |t| format!("{t:.2} s")),
+            a.arrival_time
+                .map_or_else(|| "never".into(), |t| format!("{t:.2} s")),
             opt(a.min_distance, 3),
         )?;
     }
@@ -105,7 +112,9 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
         writeln!(out, "\ndialogues:")?;
         for d in &r.dialogues {
             let outcome = match &d.outcome {
-                Outcome::Agreed { agreement } => format!("agreed: robot {} goes first", agreement.winner),
+                Outcome::Agreed { agreement } => {
+                    format!("agreed: robot {} goes first", agreement.winner)
+                }
                 Outcome::NoAgreement => "no agreement".into(),
                 Outcome::Unfinished => "unfinished at the end of the run".into(),
             };
@@ -115,7 +124,11 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
                 d.robots[0], d.robots[1], d.started_at, d.reason, outcome
             )?;
             for msg in &d.messages {
-                writeln!(out, "    [{:>6.2} s] robot {}: {}", msg.sent_at, msg.speaker, msg.text)?;
+                writeln!(
+                    out,
+                    "    [{:>6.2} s] robot {}: {}",
+                    msg.sent_at, msg.speaker, msg.text
+                )?;
                 if let Some(note) = &msg.note {
                     writeln!(out, "             note: {note}")?;
                 }

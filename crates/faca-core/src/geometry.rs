@@ -101,7 +101,10 @@ mod tests {
             .crossing(Vec2::new(-1.0, 0.5), Vec2::new(1.0, 0.5))
             .expect("crosses");
         assert!((s - 0.75).abs() < 1e-12 && (t - 0.5).abs() < 1e-12);
-        assert!(wall.crossing(Vec2::new(-1.0, 2.0), Vec2::new(1.0, 2.0)).is_none());
+        assert!(
+            wall.crossing(Vec2::new(-1.0, 2.0), Vec2::new(1.0, 2.0))
+                .is_none()
+        );
         assert_eq!(wall.nearest_point(Vec2::new(3.0, 5.0)), Vec2::new(0.0, 1.0));
         assert!((wall.distance(Vec2::new(-2.0, 0.0)) - 2.0).abs() < 1e-12);
         assert!(wall.side(Vec2::new(-1.0, 0.0)) > 0.0);

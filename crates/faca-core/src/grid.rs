@@ -34,12 +34,7 @@ impl Grid {
 
     /// Re-indexes the points `positions[i]` for which `include(i)` holds,
     /// with cells of side at least `cell_size`. Reuses its buffers.
-    pub fn rebuild(
-        &mut self,
-        positions: &[Vec2],
-        include: impl Fn(usize) -> bool,
-        cell_size: f64,
-    ) {
+    pub fn rebuild(&mut self, positions: &[Vec2], include: impl Fn(usize) -> bool, cell_size: f64) {
         let n = positions.len();
         let mut lo = Vec2::splat(f64::INFINITY);
         let mut hi = Vec2::splat(f64::NEG_INFINITY);

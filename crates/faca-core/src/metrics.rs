@@ -36,8 +36,9 @@ pub struct Metrics {
     pub wall_crossings: usize,
     /// Flow rate `N / (z T)`; null without a gap or unless all arrived.
     pub flow_rate: Option<f64>,
-    /// Arrival order equals the order of final true priorities (no pair
-    /// arrived in the opposite order; all agents must arrive).
+    /// Arrival order equals the order of final true priorities: all agents
+    /// arrived and every agent arrived strictly before every agent of lower
+    /// final priority.
     pub priority_order_match: bool,
     /// Kendall tau-b between arrival order and final priority order over
     /// arrived agents (1 = same order); null when undefined.

@@ -50,7 +50,10 @@ impl Agreement {
     /// tie).
     pub fn check(&self, a: u32, b: u32) -> Result<(), String> {
         if self.winner != a && self.winner != b {
-            return Err(format!("winner {} is not one of robots {a} and {b}", self.winner));
+            return Err(format!(
+                "winner {} is not one of robots {a} and {b}",
+                self.winner
+            ));
         }
         let (Some(&pa), Some(&pb)) = (self.priorities.get(&a), self.priorities.get(&b)) else {
             return Err(format!("priorities must name exactly robots {a} and {b}"));
@@ -59,7 +62,9 @@ impl Agreement {
             return Err(format!("priorities must name exactly robots {a} and {b}"));
         }
         if !(pa.is_finite() && pb.is_finite() && pa > 0.0 && pb > 0.0) {
-            return Err(format!("priorities must be positive numbers, got {pa} and {pb}"));
+            return Err(format!(
+                "priorities must be positive numbers, got {pa} and {pb}"
+            ));
         }
         let (pw, pl) = if self.winner == a { (pa, pb) } else { (pb, pa) };
         if pw < pl {
@@ -443,7 +448,11 @@ fn consensus_of(messages: &[Message]) -> Option<Agreement> {
     if a.winner == last.listener {
         return Some(a.clone());
     }
-    let previous = messages.iter().rev().skip(1).find(|m| m.speaker == last.listener)?;
+    let previous = messages
+        .iter()
+        .rev()
+        .skip(1)
+        .find(|m| m.speaker == last.listener)?;
     (previous.agreement.as_ref() == Some(a)).then(|| a.clone())
 }
 
@@ -498,7 +507,10 @@ mod tests {
     fn agreement_check_refuses_strangers_and_inversions() {
         assert!(agreement(1).check(1, 2).is_ok());
         assert!(agreement(3).check(1, 2).is_err());
-        assert!(agreement(2).check(1, 2).is_err(), "winner with lower priority");
+        assert!(
+            agreement(2).check(1, 2).is_err(),
+            "winner with lower priority"
+        );
         assert!(agreement(1).check(1, 5).is_err());
     }
 }

@@ -115,8 +115,14 @@ mod tests {
         assert_eq!(t, 1.0);
         assert!((s - (36.0f64 + 1.0).sqrt()).abs() < 1e-12);
         // Same velocity: the distance now.
-        assert_eq!(closest_approach(Vec2::new(3.0, 4.0), Vec2::ZERO, 5.0), (0.0, 5.0));
+        assert_eq!(
+            closest_approach(Vec2::new(3.0, 4.0), Vec2::ZERO, 5.0),
+            (0.0, 5.0)
+        );
         // Moving apart: t* = 0.
-        assert_eq!(closest_approach(Vec2::new(3.0, 0.0), Vec2::new(1.0, 0.0), 5.0).0, 0.0);
+        assert_eq!(
+            closest_approach(Vec2::new(3.0, 0.0), Vec2::new(1.0, 0.0), 5.0).0,
+            0.0
+        );
     }
 }

@@ -18,9 +18,18 @@ pub const OBSTACLE_RADIUS: f64 = 5.0;
 
 /// Roles cycled through by the presets, with a mission for each.
 pub const ROLES: [(&str, &str); 5] = [
-    ("medical", "transporting a critical patient to City General Hospital"),
-    ("delivery", "delivering food and water to the relief shelter"),
-    ("surveillance", "monitoring the perimeter of the evacuation zone"),
+    (
+        "medical",
+        "transporting a critical patient to City General Hospital",
+    ),
+    (
+        "delivery",
+        "delivering food and water to the relief shelter",
+    ),
+    (
+        "surveillance",
+        "monitoring the perimeter of the evacuation zone",
+    ),
     ("logistics", "moving spare batteries to the charging depot"),
     ("rescue", "carrying a rescue kit to a collapsed building"),
 ];
@@ -158,9 +167,15 @@ impl Preset {
 
     fn description(self) -> &'static str {
         match self {
-            Preset::Free => "The paper's arc: agents on a pi/16 arc of a 50 m circle, bound for the antipodes; no obstacle.",
-            Preset::Obstacle => "The paper's arc with one circular obstacle (radius 5 m) at the centre.",
-            Preset::Gap => "The paper's arc with a wall along x = 0 and one gap of width 0.5 m at y = 0.",
+            Preset::Free => {
+                "The paper's arc: agents on a pi/16 arc of a 50 m circle, bound for the antipodes; no obstacle."
+            }
+            Preset::Obstacle => {
+                "The paper's arc with one circular obstacle (radius 5 m) at the centre."
+            }
+            Preset::Gap => {
+                "The paper's arc with a wall along x = 0 and one gap of width 0.5 m at y = 0."
+            }
             Preset::Circle => "The classic antipodal swap: agents evenly round a whole circle.",
         }
     }

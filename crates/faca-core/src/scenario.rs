@@ -215,6 +215,58 @@ impl Scenario {
         Ok(s)
     }
 
+    /// A copy with `key=value` overrides applied, e.g.
+    /// `conflict.distance=4` or `planner.faca.k_r=1.5`. Values are TOML
+    /// (`true`, `2.5`, `[0, 1]`, `"text"`); a bare word is taken as a string.
+    /// The result is validated like a file.
+    pub fn with_overrides(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
+        if overrides.is_empty() {
+            return Ok(self.clone());
+        }
+        let err = |field: &str, message: String| ScenarioError {
+            origin: "--set".into(),
+            line: None,
+            field: field.to_string(),
+            message,
+        };
+        let mut doc = toml::Table::try_from(self)
+            .map_err(|e| err("scenario", format!("cannot serialise: {e}")))?;
+        for o in overrides {
+            let Some((key, raw)) = o.split_once('=') else {
+                return Err(err(o, "expected KEY=VALUE".into()));
+            };
+            let key = key.trim();
+            let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(raw.trim().to_string()));
+            let parts: Vec<&str> = key.split('.').collect();
+            if parts.iter().any(|p| p.is_empty()) {
+                return Err(err(key, "empty key segment".into()));
+            }
+            let mut table = &mut doc;
+            for part in &parts[..parts.len() - 1] {
+                let entry = table
+                    .entry(part.to_string())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                table = match entry {
+                    toml::Value::Table(t) => t,
+                    _ => return Err(err(key, format!("`{part}` is not a table"))),
+                };
+            }
+            table.insert(parts[parts.len() - 1].to_string(), value);
+        }
+        let text = toml::to_string(&doc).map_err(|e| err("scenario", e.to_string()))?;
+        let mut out: Scenario = toml::from_str(&text)
+            .map_err(|e| err(&overrides.join(" "), e.message().trim().replace('\n', " ")))?;
+        out.origin = match &self.origin {
+            Origin::Code => Origin::Code,
+            o => Origin::Preset(format!("{o} with --set")),
+        };
+        out.validate()?;
+        Ok(out)
+    }
+
     /// The scenario as TOML text (what `faca scenario` prints).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise scenario: {e}\n"))
@@ -268,7 +320,12 @@ impl Scenario {
     /// Checks every value a run depends on, returning the first problem.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         let top = |section: &'static str, key: &'static str, msg: String| {
-            self.error_at(&[Seg::Key(section)], Some(key), format!("{section}.{key}"), msg)
+            self.error_at(
+                &[Seg::Key(section)],
+                Some(key),
+                format!("{section}.{key}"),
+                msg,
+            )
         };
         let sim = &self.sim;
         positive(sim.dt).map_err(|m| top("sim", "dt", m))?;
@@ -295,7 +352,10 @@ impl Scenario {
             return Err(top(
                 "negotiation",
                 "max_turns",
-                format!("{} is too few: a dialogue needs at least 2 turns", neg.max_turns),
+                format!(
+                    "{} is too few: a dialogue needs at least 2 turns",
+                    neg.max_turns
+                ),
             ));
         }
         let pr = &self.priorities;
@@ -322,7 +382,10 @@ impl Scenario {
             non_negative(c.t).map_err(|m| at("t", m))?;
             positive(c.priority).map_err(|m| at("priority", m))?;
             if !ids.contains(&c.agent) {
-                return Err(at("agent", format!("{} is not the id of any agent", c.agent)));
+                return Err(at(
+                    "agent",
+                    format!("{} is not the id of any agent", c.agent),
+                ));
             }
         }
         Ok(())
@@ -355,7 +418,10 @@ impl Scenario {
             let line = w.line();
             let len = line.length();
             if len <= 1e-9 {
-                return Err(at("to", format!("{} equals `from`: a wall needs length", fmt_point(w.to))));
+                return Err(at(
+                    "to",
+                    format!("{} equals `from`: a wall needs length", fmt_point(w.to)),
+                ));
             }
             for (g, gap) in w.gaps.iter().enumerate() {
                 let gat = |key: &'static str, msg: String| {
@@ -541,11 +607,20 @@ fn field_of_parse_error(source: &str, span: Option<Range<usize>>) -> String {
     if let Some((key, _)) = line.split_once('=') {
         let key = key.trim().trim_start_matches(['{', ',', ' ']);
         if !key.is_empty() && !key.starts_with('[') {
-            return key.rsplit([',', '{']).next().unwrap_or(key).trim().to_string();
+            return key
+                .rsplit([',', '{'])
+                .next()
+                .unwrap_or(key)
+                .trim()
+                .to_string();
         }
     }
     let t = text.trim();
-    if t.is_empty() { "file".into() } else { t.chars().take(40).collect() }
+    if t.is_empty() {
+        "file".into()
+    } else {
+        t.chars().take(40).collect()
+    }
 }
 
 /// Top-level spans of the scenario's tables, to place validation errors.
@@ -667,7 +742,10 @@ max_speed = 1.5
         assert_eq!(e.line, Some(13));
         assert_eq!(e.field, "agents[1].max_speed");
         let shown = e.to_string();
-        assert!(shown.starts_with("t.toml:13: agents[1].max_speed:"), "{shown}");
+        assert!(
+            shown.starts_with("t.toml:13: agents[1].max_speed:"),
+            "{shown}"
+        );
         assert!(shown.contains("-1.5"), "{shown}");
     }
 
@@ -677,6 +755,21 @@ max_speed = 1.5
         let e = Scenario::from_toml_str(&src, "t.toml").expect_err("invalid");
         assert_eq!(e.line, Some(13));
         assert!(e.to_string().contains("max_sped"), "{e}");
+    }
+
+    #[test]
+    fn overrides_set_nested_fields_and_are_validated() {
+        let s = Scenario::from_toml_str(OK, "t.toml").expect("valid");
+        let o = s
+            .with_overrides(&["conflict.distance=4".into(), "planner.faca.k_r=1.5".into()])
+            .expect("valid overrides");
+        assert_eq!(o.conflict.distance, 4.0);
+        assert_eq!(o.planner["faca"]["k_r"].as_float(), Some(1.5));
+        let bad = s
+            .with_overrides(&["sim.dt=-1".into()])
+            .expect_err("negative dt");
+        assert!(bad.to_string().contains("sim.dt"), "{bad}");
+        assert!(s.with_overrides(&["sim.nope=1".into()]).is_err());
     }
 
     #[test]

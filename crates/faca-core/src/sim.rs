@@ -257,13 +257,20 @@ impl<P: Planner> Simulation<P> {
         self.hub.deliver(t, &*self.negotiator, &profiles);
 
         self.index();
-        self.rec.observe(t, &self.grid, &self.positions, &self.radii, &self.ids, |i| {
-            !(self.scenario.sim.arrived_agents_leave && self.arrived_at[i].is_some())
-        });
+        self.rec.observe(
+            t,
+            &self.grid,
+            &self.positions,
+            &self.radii,
+            &self.ids,
+            |i| !(self.scenario.sim.arrived_agents_leave && self.arrived_at[i].is_some()),
+        );
 
         let conflicts = self.plan(t);
         for &(i, j) in &conflicts {
-            self.rec.conflict_pairs.insert(ordered(self.ids[i], self.ids[j]));
+            self.rec
+                .conflict_pairs
+                .insert(ordered(self.ids[i], self.ids[j]));
         }
         let profiles = Profiles {
             info: &self.info,
@@ -299,7 +306,10 @@ impl<P: Planner> Simulation<P> {
             match ev.kind {
                 EventKind::Redraw => {
                     for i in 0..self.agents.len() {
-                        let p = self.normal.sample(&mut self.rng).max(self.scenario.priorities.min);
+                        let p = self
+                            .normal
+                            .sample(&mut self.rng)
+                            .max(self.scenario.priorities.min);
                         self.set_priority(i, p, t, "redraw");
                     }
                 }
@@ -422,9 +432,14 @@ impl<P: Planner> Simulation<P> {
         self.index();
         let leave = self.scenario.sim.arrived_agents_leave;
         let arrived = self.arrived_at.clone();
-        self.rec.observe(t, &self.grid, &self.positions, &self.radii, &self.ids, |i| {
-            !(leave && arrived[i].is_some())
-        });
+        self.rec.observe(
+            t,
+            &self.grid,
+            &self.positions,
+            &self.radii,
+            &self.ids,
+            |i| !(leave && arrived[i].is_some()),
+        );
         let metrics = self.metrics();
         let agents = (0..self.agents.len())
             .map(|i| AgentResult {
@@ -439,7 +454,9 @@ impl<P: Planner> Simulation<P> {
                 arrived: self.arrived_at[i].is_some(),
                 arrival_time: self.arrived_at[i],
                 path_length: self.path_length[i],
-                min_distance: self.rec.min_dist[i].is_finite().then_some(self.rec.min_dist[i]),
+                min_distance: self.rec.min_dist[i]
+                    .is_finite()
+                    .then_some(self.rec.min_dist[i]),
                 gap_passages: self.gap_passages[i],
                 wall_crossings: self.wall_hits[i],
             })
@@ -489,19 +506,24 @@ impl<P: Planner> Simulation<P> {
             (None, Some(_)) => true,
             _ => false,
         };
+        // A higher priority must arrive strictly earlier; a tie in arrival
+        // between different priorities does not express their order.
         let mut order_ok = all;
         for i in 0..n {
             for j in 0..n {
-                if prio[i] > prio[j] && later(ttg[i], ttg[j]) {
+                if prio[i] > prio[j] && ttg[i] >= ttg[j] {
                     order_ok = false;
                 }
             }
         }
-        let (at, ap): (Vec<f64>, Vec<f64>) = (0..n)
-            .filter_map(|i| ttg[i].map(|t| (t, prio[i])))
-            .unzip();
-        let index_of: HashMap<u32, usize> =
-            self.ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+        let (at, ap): (Vec<f64>, Vec<f64>) =
+            (0..n).filter_map(|i| ttg[i].map(|t| (t, prio[i]))).unzip();
+        let index_of: HashMap<u32, usize> = self
+            .ids
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect();
         let fairness_violations = self
             .rec
             .conflict_pairs
@@ -571,33 +593,34 @@ impl<P: Planner> PlanContext<'_, P> {
         let range = self.scenario.sim.sensing_range;
         let cp = &self.scenario.conflict;
         scratch.clear();
-        self.grid.for_each_within(self.positions, me.pos, range, |j, _| {
-            if j == i {
-                return;
-            }
-            let o = &self.agents[j];
-            let arrived = self.arrived[j].is_some();
-            let (_, sigma) = closest_approach(me.pos - o.pos, me.vel - o.vel, cp.horizon);
-            let conflict = sigma - me.radius - o.radius < cp.distance;
-            if conflict && !arrived && j > i {
-                conflicts.push((i, j));
-            }
-            let priority_ratio = if self.beliefs && !arrived {
-                self.hub.ratio(i, j)
-            } else {
-                1.0
-            };
-            scratch.push(Neighbour {
-                index: j,
-                id: o.id,
-                pos: o.pos,
-                vel: o.vel,
-                radius: o.radius,
-                arrived,
-                conflict,
-                priority_ratio,
+        self.grid
+            .for_each_within(self.positions, me.pos, range, |j, _| {
+                if j == i {
+                    return;
+                }
+                let o = &self.agents[j];
+                let arrived = self.arrived[j].is_some();
+                let (_, sigma) = closest_approach(me.pos - o.pos, me.vel - o.vel, cp.horizon);
+                let conflict = sigma - me.radius - o.radius < cp.distance;
+                if conflict && !arrived && j > i {
+                    conflicts.push((i, j));
+                }
+                let priority_ratio = if self.beliefs && !arrived {
+                    self.hub.ratio(i, j)
+                } else {
+                    1.0
+                };
+                scratch.push(Neighbour {
+                    index: j,
+                    id: o.id,
+                    pos: o.pos,
+                    vel: o.vel,
+                    radius: o.radius,
+                    arrived,
+                    conflict,
+                    priority_ratio,
+                });
             });
-        });
         let view = AgentView {
             index: i,
             agent: me,

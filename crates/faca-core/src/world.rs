@@ -89,8 +89,16 @@ impl Wall {
 pub struct Target {
     /// The point to steer to (m).
     pub point: Vec2,
-    /// True when `point` is a gap centre rather than the goal.
-    pub is_subgoal: bool,
+    /// Centre of the gap the agent is bound for, while it is on the near
+    /// side of that gap's wall; `None` when `point` is the goal.
+    pub gap: Option<Vec2>,
+}
+
+impl Target {
+    /// True when the agent steers for a gap rather than its goal.
+    pub fn is_subgoal(&self) -> bool {
+        self.gap.is_some()
+    }
 }
 
 /// A wall line crossing made by one step of motion.
@@ -141,7 +149,11 @@ impl StaticWorld {
 
     /// Total width of all gaps (m): the `z` of the flow rate.
     pub fn total_gap_width(&self) -> f64 {
-        self.walls.iter().flat_map(|w| &w.gaps).map(|g| g.width).sum()
+        self.walls
+            .iter()
+            .flat_map(|w| &w.gaps)
+            .map(|g| g.width)
+            .sum()
     }
 
     /// True when some wall has a gap.
@@ -151,10 +163,12 @@ impl StaticWorld {
 
     /// The point an agent at `pos` bound for `goal` steers to: if the
     /// straight path crosses a wall that has gaps, the centre of the gap
-    /// nearest to the first such crossing; otherwise the goal. Stateless, so
-    /// an agent switches to its goal as soon as it is past the wall line.
+    /// nearest to the first such crossing (or, within one gap width of that
+    /// centre, a point half a gap width through it); otherwise the goal.
+    /// Stateless, so an agent switches to its goal as soon as it is past the
+    /// wall line.
     pub fn route_target(&self, pos: Vec2, goal: Vec2) -> Target {
-        let mut best: Option<(f64, Vec2)> = None;
+        let mut best: Option<(f64, Vec2, Vec2)> = None;
         for wall in &self.walls {
             if wall.gaps.is_empty() {
                 continue;
@@ -168,33 +182,46 @@ impl StaticWorld {
             let Some((_, t)) = line.crossing(pos, goal) else {
                 continue;
             };
-            if best.is_some_and(|(bt, _)| bt <= t) {
+            if best.is_some_and(|(bt, _, _)| bt <= t) {
                 continue;
             }
             let hit = pos + (goal - pos) * t;
-            let gap = wall
-                .gaps
-                .iter()
-                .min_by(|a, b| {
-                    (a.center - hit)
-                        .length_squared()
-                        .total_cmp(&(b.center - hit).length_squared())
-                })
-                .map(|g| g.center);
-            if let Some(c) = gap {
-                best = Some((t, c));
+            let gap = wall.gaps.iter().min_by(|a, b| {
+                (a.center - hit)
+                    .length_squared()
+                    .total_cmp(&(b.center - hit).length_squared())
+            });
+            if let Some(g) = gap {
+                // In the mouth of the gap the centre itself, which lies on the
+                // wall line, is no longer a useful aim: it would only draw the
+                // agent sideways. Aim half a gap width through instead.
+                let mut aim = g.center;
+                if (pos - g.center).length() <= g.width {
+                    let n = crate::geometry::xi(line.direction()) * -sg.signum();
+                    aim += n * (g.width / 2.0);
+                }
+                best = Some((t, aim, g.center));
             }
         }
         match best {
-            Some((_, point)) => Target {
+            Some((_, point, center)) => Target {
                 point,
-                is_subgoal: true,
+                gap: Some(center),
             },
             None => Target {
                 point: goal,
-                is_subgoal: false,
+                gap: None,
             },
         }
+    }
+
+    /// Signed side of `p` relative to the wall that holds the gap centred
+    /// at `gap_center` (0 if no wall holds it).
+    pub fn side_of_gap_wall(&self, gap_center: Vec2, p: Vec2) -> f64 {
+        self.walls
+            .iter()
+            .find(|w| w.gaps.iter().any(|g| g.center == gap_center))
+            .map_or(0.0, |w| w.line().side(p))
     }
 
     /// Distance from a disc (centre `pos`, radius `radius`) to the nearest
@@ -311,10 +338,14 @@ mod tests {
         let w = gap_world();
         let goal = Vec2::new(5.0, 3.0);
         let before = w.route_target(Vec2::new(-5.0, 4.0), goal);
-        assert!(before.is_subgoal);
+        assert_eq!(before.gap, Some(Vec2::ZERO));
         assert_eq!(before.point, Vec2::ZERO);
+        // In the gap's mouth it aims through the gap.
+        let mouth = w.route_target(Vec2::new(-0.3, 0.2), goal);
+        assert_eq!(mouth.gap, Some(Vec2::ZERO));
+        assert_eq!(mouth.point, Vec2::new(0.5, 0.0));
         let after = w.route_target(Vec2::new(0.1, 0.0), goal);
-        assert!(!after.is_subgoal);
+        assert!(!after.is_subgoal());
         assert_eq!(after.point, goal);
     }
 
@@ -329,7 +360,10 @@ mod tests {
             .wall_crossing(Vec2::new(-0.1, 3.0), Vec2::new(0.1, 3.0))
             .expect("crosses");
         assert!(!bad.through_gap);
-        assert!(w.wall_crossing(Vec2::new(-1.0, 3.0), Vec2::new(-0.5, 3.0)).is_none());
+        assert!(
+            w.wall_crossing(Vec2::new(-1.0, 3.0), Vec2::new(-0.5, 3.0))
+                .is_none()
+        );
     }
 
     #[test]

@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use faca_core::geometry::{EPS, Vec2, unit, xi};
-use faca_core::planner::{AgentView, Planner};
+use faca_core::planner::{AgentView, Neighbour, Planner};
+use faca_core::world::Target;
 
 /// FACA's parameters. Every field has a serde default and can be set from a
 /// scenario file under `[planner.faca]`.
@@ -36,6 +37,9 @@ pub struct FacaParams {
     /// `y_min`: least yield factor, the slowest a robot goes (as a fraction
     /// of `v_max`) when giving way to a higher-priority one.
     pub yield_min: f64,
+    /// Exponent `k` of the yield factor `y = clamp((rho_hat_i /
+    /// rho_hat_max)^k, y_min, 1)`; 1 is method.md's rule.
+    pub yield_exponent: f64,
     /// `beta_max`: the largest smoothing weight on the previous velocity.
     pub beta_max: f64,
     /// Length over which smoothing fades with the distance to the nearest
@@ -44,6 +48,23 @@ pub struct FacaParams {
     /// Largest heading change per second (rad/s); none if absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_turn_rate: Option<f64>,
+    /// Gap queue (the option method.md section 6 allows): within this
+    /// distance of the gap centre an agent follows the agents ahead of it
+    /// in the queue (m). 0 disables the queue.
+    pub queue_range: f64,
+    /// In the queue, the follower stops at this surface distance from an
+    /// agent ahead (m) ...
+    pub queue_stop: f64,
+    /// ... and goes at full speed from this distance on (m).
+    pub queue_spacing: f64,
+    /// Braking (a departure from the paper, see [`Faca`]): the agent slows
+    /// for a neighbour in conflict that lies within this cosine of its
+    /// commanded heading; 1 disables braking.
+    pub brake_cos: f64,
+    /// It stops at this surface distance from such a neighbour (m) ...
+    pub brake_stop: f64,
+    /// ... and goes at full speed from this distance on (m).
+    pub brake_spacing: f64,
     /// Contact guard (a departure from the paper, see [`Faca`]): the least
     /// distance the agent keeps from obstacle and wall boundaries (m).
     /// Negative disables the guard.
@@ -63,9 +84,16 @@ impl Default for FacaParams {
             obstacle_range: 3.0,
             slow_radius: 1.0,
             yield_min: 0.2,
+            yield_exponent: 1.0,
             beta_max: 0.6,
             blend_length: 1.0,
             max_turn_rate: None,
+            queue_range: 3.0,
+            queue_stop: 0.3,
+            queue_spacing: 1.0,
+            brake_cos: 0.5,
+            brake_stop: 0.3,
+            brake_spacing: 1.0,
             clearance: 0.02,
         }
     }
@@ -74,7 +102,23 @@ impl Default for FacaParams {
 impl FacaParams {
     /// Refuses parameters the method cannot use, naming the field.
     pub fn validate(&self) -> Result<(), String> {
-        let checks: [(&str, f64, bool); 12] = [
+        let checks: [(&str, f64, bool); 19] = [
+            (
+                "yield_exponent",
+                self.yield_exponent,
+                self.yield_exponent >= 0.0,
+            ),
+            (
+                "brake_cos",
+                self.brake_cos,
+                (-1.0..=1.0).contains(&self.brake_cos),
+            ),
+            ("brake_stop", self.brake_stop, self.brake_stop >= 0.0),
+            (
+                "brake_spacing",
+                self.brake_spacing,
+                self.brake_spacing > self.brake_stop,
+            ),
             ("k_a", self.k_a, self.k_a > 0.0),
             ("phi_a", self.phi_a, self.phi_a < 0.0),
             ("c_subgoal", self.c_subgoal, self.c_subgoal > 0.0),
@@ -82,11 +126,30 @@ impl FacaParams {
             ("phi_r", self.phi_r, self.phi_r > 0.0),
             ("k_o", self.k_o, self.k_o >= 0.0),
             ("phi_o", self.phi_o, self.phi_o > 0.0),
-            ("obstacle_range", self.obstacle_range, self.obstacle_range >= 0.0),
+            (
+                "obstacle_range",
+                self.obstacle_range,
+                self.obstacle_range >= 0.0,
+            ),
             ("slow_radius", self.slow_radius, self.slow_radius >= 0.0),
-            ("yield_min", self.yield_min, (0.0..=1.0).contains(&self.yield_min)),
-            ("beta_max", self.beta_max, (0.0..1.0).contains(&self.beta_max)),
+            (
+                "yield_min",
+                self.yield_min,
+                (0.0..=1.0).contains(&self.yield_min),
+            ),
+            (
+                "beta_max",
+                self.beta_max,
+                (0.0..1.0).contains(&self.beta_max),
+            ),
             ("blend_length", self.blend_length, self.blend_length > 0.0),
+            ("queue_range", self.queue_range, self.queue_range >= 0.0),
+            ("queue_stop", self.queue_stop, self.queue_stop >= 0.0),
+            (
+                "queue_spacing",
+                self.queue_spacing,
+                self.queue_spacing > self.queue_stop,
+            ),
         ];
         for (name, v, ok) in checks {
             if !v.is_finite() || !ok {
@@ -99,7 +162,10 @@ impl FacaParams {
             return Err(format!("planner.faca.max_turn_rate = {r} must be > 0"));
         }
         if !self.clearance.is_finite() {
-            return Err(format!("planner.faca.clearance = {} is not finite", self.clearance));
+            return Err(format!(
+                "planner.faca.clearance = {} is not finite",
+                self.clearance
+            ));
         }
         Ok(())
     }
@@ -147,18 +213,35 @@ impl Faca {
     /// The total force on the agent and the largest believed priority ratio
     /// among neighbours in conflict.
     pub fn force(&self, view: &AgentView<'_>) -> (Vec2, f64, f64) {
+        let target = view.world.route_target(view.agent.pos, view.agent.goal);
+        self.force_to(view, target)
+    }
+
+    fn force_to(&self, view: &AgentView<'_>, target: Target) -> (Vec2, f64, f64) {
         let p = &self.params;
         let me = view.agent;
-        let target = view.world.route_target(me.pos, me.goal);
         let to = target.point - me.pos;
         let d = to.length();
         let e = unit(to).unwrap_or(Vec2::ZERO);
-        let spread = if target.is_subgoal { -p.c_subgoal } else { p.phi_a };
-        let mut f = e * (p.k_a * (1.0 - (spread * d * d).exp()));
+        // Toward a gap the pull must not fade at the gap itself, or the agent
+        // hovers at the wall: its strength follows the remaining route
+        // length through the gap, |w - s| + |g - w|.
+        let (spread, reach) = if target.is_subgoal() {
+            (-p.c_subgoal, d + (me.goal - target.point).length())
+        } else {
+            (p.phi_a, d)
+        };
+        let mut f = e * (p.k_a * (1.0 - (spread * reach * reach).exp()));
 
         let mut max_ratio = 1.0_f64;
         for n in view.neighbours.iter().filter(|n| n.conflict) {
             let rel = me.pos - n.pos;
+            max_ratio = max_ratio.max(n.priority_ratio);
+            if self.both_queued(view, target, n) || self.ahead_in_queue(view, n) {
+                // The queue orders them (the one behind waits); swirling at
+                // the gap mouth would not.
+                continue;
+            }
             // Coincident agents: a fixed direction by index order.
             let u = unit(rel).unwrap_or(if view.index < n.index {
                 Vec2::X
@@ -168,17 +251,21 @@ impl Faca {
             let dij = (rel.length() - me.radius - n.radius).max(0.0);
             let ratio = n.priority_ratio;
             f += xi(u) * (ratio * p.k_r * (-p.phi_r * dij * dij).exp());
-            max_ratio = max_ratio.max(ratio);
         }
 
         let mut nearest = f64::INFINITY;
-        let mut tangential = |normal: Vec2, tangent: Vec2, dist: f64| {
+        for o in view.world.obstacles() {
+            let rel = me.pos - o.center;
+            let dist = rel.length() - o.radius - me.radius;
             nearest = nearest.min(dist);
             if dist > p.obstacle_range {
-                return;
+                continue;
             }
+            let normal = unit(rel).unwrap_or(Vec2::X);
+            let tangent = normal.perp();
             let s = tangent.dot(e);
-            // Toward the target; a tie goes the way `xi` turns.
+            // Round the side that leads to the target; a tie goes the way
+            // `xi` turns.
             let sign = if s.abs() > EPS {
                 s.signum()
             } else if tangent.dot(xi(normal)) >= 0.0 {
@@ -187,21 +274,135 @@ impl Faca {
                 -1.0
             };
             f += tangent * (sign * p.k_o * (-p.phi_o * dist * dist).exp());
-        };
-        for o in view.world.obstacles() {
-            let rel = me.pos - o.center;
-            let normal = unit(rel).unwrap_or(Vec2::X);
-            let dist = rel.length() - o.radius - me.radius;
-            tangential(normal, normal.perp(), dist);
         }
-        for s in view.world.solid_segments() {
-            let q = s.nearest_point(me.pos);
-            let dir = s.direction();
-            let normal = unit(me.pos - q).unwrap_or(xi(dir));
+        for seg in view.world.solid_segments() {
+            let q = seg.nearest_point(me.pos);
             let dist = (me.pos - q).length() - me.radius;
-            tangential(normal, dir, dist);
+            nearest = nearest.min(dist);
+            if dist > p.obstacle_range {
+                continue;
+            }
+            // Along the wall toward the target, scaled by how much the target
+            // lies along the wall: full strength when the wall stands between
+            // the agent and its target at an angle, none when the target (a
+            // gap) lies straight ahead through it.
+            let t = seg.direction();
+            f += t * (t.dot(e) * p.k_o * (-p.phi_o * dist * dist).exp());
         }
         (f, max_ratio, nearest)
+    }
+}
+
+impl Faca {
+    /// Speed factor from the gap queue: 1 unless an agent ahead of this one
+    /// in the queue (nearer the gap, ties by index, or already through the
+    /// wall) is closer than `queue_spacing`.
+    ///
+    /// The queue is first come, first served. Ordering it by believed
+    /// priority instead would make a robot already in the gap stop for one
+    /// still approaching, which blocks the gap; priority acts through the
+    /// yield factor while the robots approach.
+    /// True when `n` is ahead of this agent in the queue for the gap the
+    /// agent is bound for: through the wall already, or nearer the gap
+    /// centre (ties by index).
+    fn queued_behind(&self, view: &AgentView<'_>, gap: Vec2, n: &Neighbour) -> bool {
+        let w = gap;
+        let my_side = view.world.side_of_gap_wall(w, view.agent.pos);
+        let past = view.world.side_of_gap_wall(w, n.pos) * my_side < 0.0;
+        let (mine, theirs) = ((view.agent.pos - w).length(), (n.pos - w).length());
+        past || theirs < mine || (theirs == mine && n.index < view.index)
+    }
+
+    /// True when this agent has passed or leads the queue of a gap that
+    /// `n` is waiting at, so `n` waits for it and it must not wait for `n`.
+    fn ahead_in_queue(&self, view: &AgentView<'_>, n: &Neighbour) -> bool {
+        let p = &self.params;
+        if p.queue_range <= 0.0 {
+            return false;
+        }
+        // The neighbour's target is unknown; the gap nearest to it stands in.
+        let Some(gap) = view
+            .world
+            .walls()
+            .iter()
+            .flat_map(|w| &w.gaps)
+            .min_by(|a, b| {
+                (a.center - n.pos)
+                    .length_squared()
+                    .total_cmp(&(b.center - n.pos).length_squared())
+            })
+        else {
+            return false;
+        };
+        let w = gap.center;
+        let theirs = (n.pos - w).length();
+        if theirs > p.queue_range {
+            return false;
+        }
+        let me = view.agent;
+        let mine = (me.pos - w).length();
+        let past =
+            view.world.side_of_gap_wall(w, n.pos) * view.world.side_of_gap_wall(w, me.pos) < 0.0;
+        past || mine < theirs || (mine == theirs && view.index < n.index)
+    }
+
+    /// True when this agent and `n` both stand in the queue zone of the gap
+    /// this agent is bound for.
+    fn both_queued(&self, view: &AgentView<'_>, target: Target, n: &Neighbour) -> bool {
+        let r = self.params.queue_range;
+        target.gap.is_some_and(|w| {
+            r > 0.0 && (view.agent.pos - w).length() <= r && (n.pos - w).length() <= r
+        })
+    }
+
+    fn queue_factor(&self, view: &AgentView<'_>, target: Target) -> f64 {
+        let p = &self.params;
+        let Some(w) = target.gap else {
+            return 1.0;
+        };
+        if p.queue_range <= 0.0 || (view.agent.pos - w).length() > p.queue_range {
+            return 1.0;
+        }
+        let mut factor = 1.0_f64;
+        for n in view.neighbours.iter().filter(|n| !n.arrived) {
+            if (n.pos - w).length() > p.queue_range + p.queue_spacing
+                || !self.queued_behind(view, w, n)
+            {
+                continue;
+            }
+            let d = (view.agent.pos - n.pos).length() - view.agent.radius - n.radius;
+            let f = ((d - p.queue_stop) / (p.queue_spacing - p.queue_stop)).clamp(0.0, 1.0);
+            factor = factor.min(f);
+        }
+        factor
+    }
+}
+
+impl Faca {
+    /// Speed factor from braking: 1 unless a neighbour in conflict lies in
+    /// the cone of the commanded heading `dir` closer than `brake_spacing`.
+    /// Only neighbours ahead count, so two robots that have turned away from
+    /// each other (the roundabout) are free to move.
+    fn brake_factor(&self, view: &AgentView<'_>, dir: Vec2) -> f64 {
+        let p = &self.params;
+        if p.brake_cos >= 1.0 {
+            return 1.0;
+        }
+        let me = view.agent;
+        let mut factor = 1.0_f64;
+        for n in view.neighbours.iter().filter(|n| n.conflict) {
+            let rel = n.pos - me.pos;
+            let Some(u) = unit(rel) else {
+                continue;
+            };
+            if u.dot(dir) < p.brake_cos || self.ahead_in_queue(view, n) {
+                continue;
+            }
+            let d = rel.length() - me.radius - n.radius;
+            let f = ((d - p.brake_stop) / (p.brake_spacing - p.brake_stop)).clamp(0.0, 1.0);
+            factor = factor.min(f);
+        }
+        factor
     }
 }
 
@@ -219,7 +420,8 @@ impl Planner for Faca {
     fn plan(&self, view: &AgentView<'_>, _: &mut ()) -> Vec2 {
         let p = &self.params;
         let me = view.agent;
-        let (f, max_ratio, nearest) = self.force(view);
+        let target = view.world.route_target(me.pos, me.goal);
+        let (f, max_ratio, nearest) = self.force_to(view, target);
         let goal_dist = (me.goal - me.pos).length();
         if goal_dist <= EPS {
             return Vec2::ZERO;
@@ -240,14 +442,21 @@ impl Planner for Faca {
             let max = rate * view.dt;
             heading = current + delta.clamp(-max, max);
         }
-        let y = (1.0 / max_ratio).clamp(p.yield_min, 1.0);
+        let y = (1.0 / max_ratio)
+            .powf(p.yield_exponent)
+            .clamp(p.yield_min, 1.0);
         let slow = if p.slow_radius > 0.0 {
             (goal_dist / p.slow_radius).min(1.0)
         } else {
             1.0
         };
-        let speed = me.max_speed * slow * y;
-        let cmd = Vec2::new(heading.cos(), heading.sin()) * speed;
+        let dir = Vec2::new(heading.cos(), heading.sin());
+        let speed = me.max_speed
+            * slow
+            * y
+            * self.queue_factor(view, target)
+            * self.brake_factor(view, dir);
+        let cmd = dir * speed;
         let beta = if nearest.is_finite() {
             p.beta_max * (-nearest.max(0.0) / p.blend_length).exp()
         } else {
@@ -337,9 +546,16 @@ mod tests {
         let v = plan(&me, &[neighbour(Vec2::new(1.0, 0.0), 1.0)], &w);
         assert!(v.y > 0.0, "{v}");
         let stronger = plan(&me, &[neighbour(Vec2::new(1.0, 0.0), 3.0)], &w);
-        assert!(stronger.y / stronger.x > v.y / v.x, "more deviation for a higher-priority neighbour");
+        assert!(
+            stronger.y / stronger.x > v.y / v.x,
+            "more deviation for a higher-priority neighbour"
+        );
         // ... and the lower-priority agent yields speed.
-        assert!((stronger.length() - 2.0 / 3.0).abs() < 1e-9, "{}", stronger.length());
+        assert!(
+            (stronger.length() - 2.0 / 3.0).abs() < 1e-9,
+            "{}",
+            stronger.length()
+        );
     }
 
     #[test]
