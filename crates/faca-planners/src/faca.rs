@@ -57,14 +57,11 @@ pub struct FacaParams {
     pub queue_stop: f64,
     /// ... and goes at full speed from this distance on (m).
     pub queue_spacing: f64,
-    /// Braking (a departure from the paper, see [`Faca`]): the agent slows
-    /// for a neighbour in conflict that lies within this cosine of its
-    /// commanded heading; 1 disables braking.
-    pub brake_cos: f64,
-    /// It stops at this surface distance from such a neighbour (m) ...
-    pub brake_stop: f64,
-    /// ... and goes at full speed from this distance on (m).
-    pub brake_spacing: f64,
+    /// Agent guard (a departure from the paper, see [`Faca`]): the least
+    /// surface distance kept from other agents within one step, assuming
+    /// they keep their velocity and take half the responsibility (m).
+    /// Negative disables it.
+    pub agent_clearance: f64,
     /// Contact guard (a departure from the paper, see [`Faca`]): the least
     /// distance the agent keeps from obstacle and wall boundaries (m).
     /// Negative disables the guard.
@@ -91,9 +88,7 @@ impl Default for FacaParams {
             queue_range: 3.0,
             queue_stop: 0.3,
             queue_spacing: 1.0,
-            brake_cos: 0.5,
-            brake_stop: 0.3,
-            brake_spacing: 1.0,
+            agent_clearance: 0.15,
             clearance: 0.02,
         }
     }
@@ -102,22 +97,11 @@ impl Default for FacaParams {
 impl FacaParams {
     /// Refuses parameters the method cannot use, naming the field.
     pub fn validate(&self) -> Result<(), String> {
-        let checks: [(&str, f64, bool); 19] = [
+        let checks: [(&str, f64, bool); 16] = [
             (
                 "yield_exponent",
                 self.yield_exponent,
                 self.yield_exponent >= 0.0,
-            ),
-            (
-                "brake_cos",
-                self.brake_cos,
-                (-1.0..=1.0).contains(&self.brake_cos),
-            ),
-            ("brake_stop", self.brake_stop, self.brake_stop >= 0.0),
-            (
-                "brake_spacing",
-                self.brake_spacing,
-                self.brake_spacing > self.brake_stop,
             ),
             ("k_a", self.k_a, self.k_a > 0.0),
             ("phi_a", self.phi_a, self.phi_a < 0.0),
@@ -160,6 +144,12 @@ impl FacaParams {
             && !(r.is_finite() && r > 0.0)
         {
             return Err(format!("planner.faca.max_turn_rate = {r} must be > 0"));
+        }
+        if !self.agent_clearance.is_finite() {
+            return Err(format!(
+                "planner.faca.agent_clearance = {} is not finite",
+                self.agent_clearance
+            ));
         }
         if !self.clearance.is_finite() {
             return Err(format!(
@@ -234,6 +224,7 @@ impl Faca {
         let mut f = e * (p.k_a * (1.0 - (spread * reach * reach).exp()));
 
         let mut max_ratio = 1.0_f64;
+        let mut f_r = Vec2::ZERO;
         for n in view.neighbours.iter().filter(|n| n.conflict) {
             let rel = me.pos - n.pos;
             max_ratio = max_ratio.max(n.priority_ratio);
@@ -249,10 +240,20 @@ impl Faca {
                 -Vec2::X
             });
             let dij = (rel.length() - me.radius - n.radius).max(0.0);
-            let ratio = n.priority_ratio;
-            f += xi(u) * (ratio * p.k_r * (-p.phi_r * dij * dij).exp());
+            // Beyond 1 / y_min a higher priority changes nothing more, as
+            // with the yield; uncapped, a ratio of 40 (priorities are drawn
+            // down to 0.1) would pin a robot against any wall.
+            let ratio = n.priority_ratio.min(1.0 / p.yield_min.max(EPS));
+            f_r += xi(u) * (ratio * p.k_r * (-p.phi_r * dij * dij).exp());
         }
 
+        // The nearest boundary within range and its outward normal.
+        let mut contact: Option<(f64, Vec2)> = None;
+        let mut touch = |dist: f64, normal: Vec2| {
+            if dist <= p.obstacle_range && contact.is_none_or(|(d, _)| dist < d) {
+                contact = Some((dist, normal));
+            }
+        };
         let mut nearest = f64::INFINITY;
         for o in view.world.obstacles() {
             let rel = me.pos - o.center;
@@ -262,6 +263,7 @@ impl Faca {
                 continue;
             }
             let normal = unit(rel).unwrap_or(Vec2::X);
+            touch(dist, normal);
             let tangent = normal.perp();
             let s = tangent.dot(e);
             // Round the side that leads to the target; a tie goes the way
@@ -287,9 +289,18 @@ impl Faca {
             // the agent and its target at an angle, none when the target (a
             // gap) lies straight ahead through it.
             let t = seg.direction();
+            touch(dist, unit(me.pos - q).unwrap_or(xi(t)));
             f += t * (t.dot(e) * p.k_o * (-p.phi_o * dist * dist).exp());
         }
-        (f, max_ratio, nearest)
+        // Next to an obstacle or wall a robot can dodge along it, not into
+        // it: drop the inward part of the pairwise repulsion.
+        if let Some((_, n)) = contact {
+            let inward = f_r.dot(n);
+            if inward < 0.0 {
+                f_r -= n * inward;
+            }
+        }
+        (f + f_r, max_ratio, nearest)
     }
 }
 
@@ -379,30 +390,39 @@ impl Faca {
 }
 
 impl Faca {
-    /// Speed factor from braking: 1 unless a neighbour in conflict lies in
-    /// the cone of the commanded heading `dir` closer than `brake_spacing`.
-    /// Only neighbours ahead count, so two robots that have turned away from
-    /// each other (the roundabout) are free to move.
-    fn brake_factor(&self, view: &AgentView<'_>, dir: Vec2) -> f64 {
-        let p = &self.params;
-        if p.brake_cos >= 1.0 {
-            return 1.0;
-        }
+    /// Agent guard: limits this agent's own approach speed toward each
+    /// close neighbour to half of what keeps their surface distance at least
+    /// `agent_clearance` after one step (all of it for an arrived neighbour,
+    /// which stands still). Every agent running the same guard bounds the
+    /// pair's closing speed whatever the other does, without trusting
+    /// anybody's velocity to stay the same. Like the contact guard it acts
+    /// only within a step of contact; elsewhere the field alone decides.
+    fn guard_agents(&self, view: &AgentView<'_>, mut v: Vec2) -> Vec2 {
         let me = view.agent;
-        let mut factor = 1.0_f64;
-        for n in view.neighbours.iter().filter(|n| n.conflict) {
-            let rel = n.pos - me.pos;
-            let Some(u) = unit(rel) else {
-                continue;
-            };
-            if u.dot(dir) < p.brake_cos || self.ahead_in_queue(view, n) {
-                continue;
+        let dt = view.dt;
+        let keep = self.params.agent_clearance;
+        // A second pass catches what fixing one neighbour did to another.
+        for _ in 0..2 {
+            for n in view.neighbours {
+                let rel = me.pos - n.pos;
+                let gap = rel.length() - me.radius - n.radius;
+                if gap > 2.0 * me.max_speed * dt + keep {
+                    continue;
+                }
+                let normal = unit(rel).unwrap_or(if view.index < n.index {
+                    Vec2::X
+                } else {
+                    -Vec2::X
+                });
+                let share = if n.arrived { 1.0 } else { 0.5 };
+                let allowed = share * (gap - keep).max(0.0) / dt;
+                let approach = -v.dot(normal);
+                if approach > allowed {
+                    v += normal * (approach - allowed);
+                }
             }
-            let d = rel.length() - me.radius - n.radius;
-            let f = ((d - p.brake_stop) / (p.brake_spacing - p.brake_stop)).clamp(0.0, 1.0);
-            factor = factor.min(f);
         }
-        factor
+        v.clamp_length_max(me.max_speed)
     }
 }
 
@@ -451,11 +471,7 @@ impl Planner for Faca {
             1.0
         };
         let dir = Vec2::new(heading.cos(), heading.sin());
-        let speed = me.max_speed
-            * slow
-            * y
-            * self.queue_factor(view, target)
-            * self.brake_factor(view, dir);
+        let speed = me.max_speed * slow * y * self.queue_factor(view, target);
         let cmd = dir * speed;
         let beta = if nearest.is_finite() {
             p.beta_max * (-nearest.max(0.0) / p.blend_length).exp()
@@ -463,6 +479,9 @@ impl Planner for Faca {
             0.0
         };
         let mut v = (me.vel * beta + cmd * (1.0 - beta)).clamp_length_max(me.max_speed);
+        if p.agent_clearance >= 0.0 {
+            v = self.guard_agents(view, v);
+        }
         if p.clearance >= 0.0 {
             v = view
                 .world
