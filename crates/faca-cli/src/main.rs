@@ -206,8 +206,11 @@ fn run(args: RunArgs) -> Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     let mut out = std::io::stdout().lock();
-    summary::print(&mut out, &result, wall, args.quiet).context("cannot write to stdout")?;
-    Ok(())
+    match summary::print(&mut out, &result, wall, args.quiet) {
+        // `faca run | head` closing the pipe early is not an error.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("cannot write to stdout"),
+    }
 }
 
 /// Steps the simulation to its end, streaming the trace if asked.

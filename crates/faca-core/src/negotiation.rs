@@ -514,3 +514,115 @@ mod tests {
         assert!(agreement(1).check(1, 5).is_err());
     }
 }
+
+#[cfg(test)]
+mod protocol_tests {
+    use super::*;
+
+    struct Two {
+        priorities: [f64; 2],
+        versions: [u32; 2],
+    }
+
+    impl ProfileSource for Two {
+        fn profile(&self, index: usize) -> Profile {
+            Profile {
+                id: index as u32 + 10,
+                role: "robot".into(),
+                mission: String::new(),
+                priority: self.priorities[index],
+                distance_to_goal: 1.0,
+            }
+        }
+        fn version(&self, index: usize) -> u32 {
+            self.versions[index]
+        }
+    }
+
+    /// States its priority; yields to a higher stated one.
+    struct Stater;
+
+    impl Negotiator for Stater {
+        fn name(&self) -> &str {
+            "stater"
+        }
+        fn reply(&self, turn: &Turn<'_>) -> Reply {
+            let claim = Claim {
+                priority: turn.me.priority,
+                distance_to_goal: turn.me.distance_to_goal,
+            };
+            let theirs = turn.history.iter().rev().find(|m| m.speaker == turn.other);
+            let agreement = theirs.and_then(|m| m.claim).map(|c| {
+                let winner = if c.priority > turn.me.priority {
+                    turn.other
+                } else {
+                    turn.me.id
+                };
+                Agreement {
+                    winner,
+                    priorities: BTreeMap::from([
+                        (turn.me.id, turn.me.priority),
+                        (turn.other, c.priority),
+                    ]),
+                }
+            });
+            Reply {
+                text: "hello".into(),
+                claim: Some(claim),
+                agreement,
+                ..Default::default()
+            }
+        }
+    }
+
+    #[test]
+    fn beliefs_change_only_when_the_agreement_is_delivered() {
+        let params = NegotiationParams {
+            message_latency: 0.5,
+            ..Default::default()
+        };
+        let mut hub = NegotiationHub::new(params);
+        let mut src = Two {
+            priorities: [1.0, 4.0],
+            versions: [0, 0],
+        };
+        hub.start(0.0, &[(0, 1)], &Stater, &src);
+        assert_eq!(hub.ratio(0, 1), 1.0, "nothing agreed yet");
+        hub.deliver(0.25, &Stater, &src);
+        assert_eq!(
+            hub.dialogues()[0].messages.len(),
+            1,
+            "first message still in flight"
+        );
+        hub.deliver(0.5, &Stater, &src);
+        // Robot 1 (higher) answered and claimed right of way: a proposal.
+        assert_eq!(hub.ratio(0, 1), 1.0);
+        hub.deliver(1.0, &Stater, &src);
+        // Robot 0 yields at 1.0; its message arrives at 1.5.
+        assert_eq!(hub.ratio(0, 1), 1.0);
+        hub.deliver(1.5, &Stater, &src);
+        assert_eq!(hub.ratio(0, 1), 4.0);
+        assert_eq!(hub.ratio(1, 0), 0.25);
+        let d = &hub.dialogues()[0];
+        assert_eq!(d.ended_at, Some(1.5));
+        assert!(matches!(d.outcome, Outcome::Agreed { .. }));
+
+        // A fresh agreement is not renegotiated ...
+        hub.start(2.0, &[(0, 1)], &Stater, &src);
+        assert_eq!(hub.dialogue_count(), 1);
+        // ... a stale one is, and the old beliefs hold until it completes.
+        src.priorities = [5.0, 4.0];
+        src.versions = [1, 0];
+        hub.start(3.0, &[(0, 1)], &Stater, &src);
+        assert_eq!(hub.dialogue_count(), 2);
+        assert_eq!(
+            hub.dialogues()[1].reason,
+            "priority changed since the last agreement"
+        );
+        assert_eq!(hub.ratio(0, 1), 4.0);
+        hub.deliver(3.5, &Stater, &src);
+        // Robot 1 yields to the new, higher robot 0 (delivered at 4.0).
+        hub.deliver(4.0, &Stater, &src);
+        assert_eq!(hub.ratio(0, 1), 0.8);
+    }
+}

@@ -145,7 +145,7 @@ impl Preset {
             .map(|a| (a.goal - a.start).length() / a.max_speed)
             .sum::<f64>()
             / s.agents.len().max(1) as f64;
-        s.priorities.redraw_at = Some(round_to(travel / 2.0, 1e-3));
+        s.priorities.redraw_at = Some(round_to(travel / 2.0, 3));
         s.sim.time_limit = (6.0 * travel).max(300.0).ceil();
         match self {
             Preset::Obstacle => s.obstacles.push(Obstacle {
@@ -181,13 +181,15 @@ impl Preset {
     }
 }
 
-/// Rounds away float noise (e.g. `cos(pi/2)`) so preset files read cleanly.
+/// Rounds away float noise (e.g. `cos(pi/2)`) so preset files read cleanly:
+/// positions to the micrometre.
 fn snap(p: Vec2) -> Vec2 {
-    Vec2::new(round_to(p.x, 1e-9), round_to(p.y, 1e-9))
+    Vec2::new(round_to(p.x, 6), round_to(p.y, 6))
 }
 
-fn round_to(x: f64, q: f64) -> f64 {
-    let r = (x / q).round() * q;
+/// `x` rounded to `digits` decimals, as the nearest double to that decimal.
+fn round_to(x: f64, digits: usize) -> f64 {
+    let r: f64 = format!("{x:.digits$}").parse().unwrap_or(x);
     if r == 0.0 { 0.0 } else { r }
 }
 

@@ -461,7 +461,7 @@ impl Scenario {
         if self.agents.is_empty() {
             return Err(self.error_at(
                 &[],
-                None,
+                Some("agents"),
                 "agents".into(),
                 "0 agents: a scenario needs at least one".into(),
             ));
@@ -664,7 +664,7 @@ fn locate(source: &str, path: &[Seg<'_>], key: Option<&str>) -> Option<usize> {
             "agents" => probe.agents.first()?.span(),
             _ => return None,
         },
-        [] => 0..0,
+        [] => 0..source.len(),
         _ => return None,
     };
     // A `[header]` table's span is its header only: its body runs to the
