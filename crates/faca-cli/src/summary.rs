@@ -90,10 +90,11 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
     }
     if !r.priority_changes.is_empty() {
         let first = &r.priority_changes[0];
+        let n = r.priority_changes.len();
         writeln!(
             out,
-            "\n{} priority changes (first at t = {:.2} s, {})",
-            r.priority_changes.len(),
+            "\n{n} priority change{} (first at t = {:.2} s, {})",
+            if n == 1 { "" } else { "s" },
             first.t,
             first.cause
         )?;

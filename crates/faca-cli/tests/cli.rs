@@ -194,6 +194,28 @@ fn shipped_scenario_files_equal_the_presets() {
     assert_eq!(metrics(&a), metrics(&b));
 }
 
+#[test]
+fn every_shipped_scenario_runs_to_success() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("scenarios/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 5);
+    for f in files {
+        let o = faca(&["run", f.to_str().expect("utf-8"), "-q"]);
+        assert!(o.status.success(), "{}: {}", f.display(), stderr(&o));
+        assert!(
+            stdout(&o).contains("success                true"),
+            "{}:\n{}",
+            f.display(),
+            stdout(&o)
+        );
+    }
+}
+
 const GOOD: &str = r#"name = "two"
 
 [[agents]]
