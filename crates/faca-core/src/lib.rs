@@ -7,7 +7,7 @@
 //! protocol, and the paper's metrics.
 //!
 //! ```
-//! use faca_core::{presets::Preset, planner::{AgentView, Planner}, geometry::Vec2};
+//! use faca_core::{presets::Preset, planner::{AgentView, Command, Planner}, geometry::Vec2};
 //! use faca_core::negotiation::{Negotiator, Reply, Turn};
 //! use faca_core::sim::Simulation;
 //!
@@ -16,8 +16,8 @@
 //! impl Planner for Straight {
 //!     type Memory = ();
 //!     fn name(&self) -> &str { "straight" }
-//!     fn plan(&self, v: &AgentView<'_>, _: &mut ()) -> Vec2 {
-//!         (v.agent.goal - v.agent.pos).clamp_length_max(v.agent.max_speed)
+//!     fn plan(&self, v: &AgentView<'_>, _: &mut ()) -> Command {
+//!         (v.agent.goal - v.agent.pos).clamp_length_max(v.agent.max_speed).into()
 //!     }
 //! }
 //! struct Silent;

@@ -54,6 +54,9 @@ pub struct Metrics {
     pub messages: usize,
     /// Planner outputs that were not finite and were replaced by a stop.
     pub invalid_commands: usize,
+    /// Agent-steps in which the planner fell back to a safe action (e.g. an
+    /// infeasible or failed MPC solve).
+    pub planner_fallbacks: usize,
 }
 
 /// Running distance and safety accounting.
@@ -65,6 +68,7 @@ pub(crate) struct Recorder {
     pub wall_crossings: usize,
     pub conflict_pairs: HashSet<(u32, u32)>,
     pub invalid_commands: usize,
+    pub planner_fallbacks: usize,
     pub events: Vec<SafetyEvent>,
     r_max: f64,
     uniform_radius: bool,
@@ -82,6 +86,7 @@ impl Recorder {
             wall_crossings: 0,
             conflict_pairs: HashSet::new(),
             invalid_commands: 0,
+            planner_fallbacks: 0,
             events: Vec::new(),
             r_max,
             uniform_radius,

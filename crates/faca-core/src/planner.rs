@@ -64,6 +64,26 @@ pub struct AgentView<'a> {
     pub dt: f64,
 }
 
+/// What a planner returns for one agent and one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    /// The velocity to move at during the next step (m/s). The simulator
+    /// clamps it to `max_speed`; it must be finite.
+    pub velocity: Vec2,
+    /// True when the planner could not plan normally (e.g. a solver failed)
+    /// and `velocity` is its safe fallback. Counted in the run's metrics.
+    pub fallback: bool,
+}
+
+impl From<Vec2> for Command {
+    fn from(velocity: Vec2) -> Self {
+        Self {
+            velocity,
+            fallback: false,
+        }
+    }
+}
+
 /// A local planner: computes one agent's velocity for the next step.
 ///
 /// Planners are pure functions of the view plus an optional per-agent
@@ -82,9 +102,14 @@ pub trait Planner: Sync {
         serde_json::Value::Null
     }
 
-    /// The velocity the agent should move at during the next step (m/s).
-    /// The simulator clamps it to `max_speed`; it must be finite.
-    fn plan(&self, view: &AgentView<'_>, memory: &mut Self::Memory) -> Vec2;
+    /// Called once before the run with the static world, for planners that
+    /// precompute from it (e.g. obstacle polygons).
+    fn prepare(&mut self, world: &StaticWorld) {
+        let _ = world;
+    }
+
+    /// The command for the agent's next step.
+    fn plan(&self, view: &AgentView<'_>, memory: &mut Self::Memory) -> Command;
 }
 
 /// Predicted closest approach of two agents at relative position

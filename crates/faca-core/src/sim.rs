@@ -13,7 +13,7 @@ use crate::geometry::Vec2;
 use crate::grid::Grid;
 use crate::metrics::{Metrics, Recorder, kendall_tau, ordered};
 use crate::negotiation::{NegotiationHub, Negotiator, Outcome, Profile, ProfileSource};
-use crate::planner::{AgentState, AgentView, Neighbour, Planner, closest_approach};
+use crate::planner::{AgentState, AgentView, Command, Neighbour, Planner, closest_approach};
 use crate::result::{AgentResult, PriorityEvent, RunResult, SafetyEvent};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::world::StaticWorld;
@@ -60,7 +60,7 @@ pub struct Simulation<P: Planner> {
     gap_passages: Vec<u32>,
     wall_hits: Vec<u32>,
     memory: Vec<P::Memory>,
-    velocities: Vec<Vec2>,
+    commands: Vec<Command>,
     events: Vec<Event>,
     next_event: usize,
     priority_log: Vec<PriorityEvent>,
@@ -114,7 +114,7 @@ impl<P: Planner> Simulation<P> {
     /// world may be meaningless.
     pub fn new_unchecked(
         scenario: Scenario,
-        planner: P,
+        mut planner: P,
         negotiator: Box<dyn Negotiator>,
         seed: u64,
     ) -> Self {
@@ -171,6 +171,7 @@ impl<P: Planner> Simulation<P> {
         let sim = &scenario.sim;
         let max_steps = (sim.time_limit / sim.dt - TIME_EPS).ceil().max(0.0) as u64;
         let world = StaticWorld::new(scenario.obstacles.clone(), scenario.walls.clone());
+        planner.prepare(&world);
         Self {
             rec: Recorder::new(&radii, sim.collision_distance),
             hub: NegotiationHub::new(scenario.negotiation.clone()),
@@ -189,7 +190,7 @@ impl<P: Planner> Simulation<P> {
             gap_passages: vec![0; n],
             wall_hits: vec![0; n],
             memory: vec![P::Memory::default(); n],
-            velocities: vec![Vec2::ZERO; n],
+            commands: vec![Command::default(); n],
             events,
             next_event: 0,
             priority_log: Vec::new(),
@@ -352,15 +353,15 @@ impl<P: Planner> Simulation<P> {
             time: t,
         };
         let per_chunk: Vec<Vec<(usize, usize)>> = self
-            .velocities
+            .commands
             .par_chunks_mut(CHUNK)
             .zip(self.memory.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, (vels, mems))| {
+            .map(|(c, (cmds, mems))| {
                 let mut scratch = Vec::new();
                 let mut conflicts = Vec::new();
-                for (k, (v, m)) in vels.iter_mut().zip(mems).enumerate() {
-                    *v = ctx.plan_one(c * CHUNK + k, m, &mut scratch, &mut conflicts);
+                for (k, (cmd, m)) in cmds.iter_mut().zip(mems).enumerate() {
+                    *cmd = ctx.plan_one(c * CHUNK + k, m, &mut scratch, &mut conflicts);
                 }
                 conflicts
             })
@@ -378,7 +379,11 @@ impl<P: Planner> Simulation<P> {
             if self.arrived_at[i].is_some() {
                 continue;
             }
-            let mut v = self.velocities[i];
+            let cmd = self.commands[i];
+            if cmd.fallback {
+                self.rec.planner_fallbacks += 1;
+            }
+            let mut v = cmd.velocity;
             if !v.is_finite() {
                 v = Vec2::ZERO;
                 self.rec.invalid_commands += 1;
@@ -560,6 +565,7 @@ impl<P: Planner> Simulation<P> {
                 .count(),
             messages: dialogues.iter().map(|d| d.messages.len()).sum(),
             invalid_commands: self.rec.invalid_commands,
+            planner_fallbacks: self.rec.planner_fallbacks,
         }
     }
 }
@@ -585,9 +591,9 @@ impl<P: Planner> PlanContext<'_, P> {
         memory: &mut P::Memory,
         scratch: &mut Vec<Neighbour>,
         conflicts: &mut Vec<(usize, usize)>,
-    ) -> Vec2 {
+    ) -> Command {
         if self.arrived[i].is_some() {
-            return Vec2::ZERO;
+            return Command::default();
         }
         let me = &self.agents[i];
         let range = self.scenario.sim.sensing_range;

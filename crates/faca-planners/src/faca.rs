@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use faca_core::geometry::{EPS, Vec2, unit, xi};
-use faca_core::planner::{AgentView, Neighbour, Planner};
+use faca_core::planner::{AgentView, Command, Neighbour, Planner};
 use faca_core::world::Target;
 
 /// FACA's parameters. Every field has a serde default and can be set from a
@@ -437,14 +437,14 @@ impl Planner for Faca {
         serde_json::to_value(&self.params).unwrap_or_default()
     }
 
-    fn plan(&self, view: &AgentView<'_>, _: &mut ()) -> Vec2 {
+    fn plan(&self, view: &AgentView<'_>, _: &mut ()) -> Command {
         let p = &self.params;
         let me = view.agent;
         let target = view.world.route_target(me.pos, me.goal);
         let (f, max_ratio, nearest) = self.force_to(view, target);
         let goal_dist = (me.goal - me.pos).length();
         if goal_dist <= EPS {
-            return Vec2::ZERO;
+            return Vec2::ZERO.into();
         }
         let mut heading = if f.length() > EPS {
             f.y.atan2(f.x)
@@ -487,7 +487,7 @@ impl Planner for Faca {
                 .world
                 .guard_velocity(me.pos, v, me.radius, p.clearance, view.dt);
         }
-        v
+        v.into()
     }
 }
 
@@ -534,7 +534,7 @@ mod tests {
             time: 0.0,
             dt: 0.05,
         };
-        Faca::default().plan(&view, &mut ())
+        Faca::default().plan(&view, &mut ()).velocity
     }
 
     #[test]
