@@ -4,5 +4,7 @@
 //! FACA, the paper's roundabout potential field.
 
 pub mod faca;
+pub mod orca;
 
 pub use faca::{Faca, FacaParams};
+pub use orca::{Orca, OrcaParams};
