@@ -14,7 +14,7 @@ use faca_core::presets::Preset;
 use faca_core::result::RunResult;
 use faca_core::scenario::Scenario;
 use faca_core::sim::Simulation;
-use faca_planners::{Faca, FacaParams};
+use faca_planners::{PlannerKind, SimVisitor, with_simulation};
 
 mod summary;
 
@@ -65,6 +65,17 @@ impl From<PresetArg> for Preset {
 enum PlannerArg {
     /// The paper's roundabout potential field.
     Faca,
+    /// Classical artificial potential field (Khatib 1985).
+    Apf,
+}
+
+impl From<PlannerArg> for PlannerKind {
+    fn from(p: PlannerArg) -> Self {
+        match p {
+            PlannerArg::Faca => PlannerKind::Faca,
+            PlannerArg::Apf => PlannerKind::Apf,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -188,14 +199,15 @@ fn run(args: RunArgs) -> Result<()> {
         None => None,
     };
     let started = Instant::now();
-    let result = match args.planner {
-        PlannerArg::Faca => {
-            let params: FacaParams = scenario.planner_params("faca")?;
-            let planner = Faca::new(params).map_err(anyhow::Error::msg)?;
-            let sim = Simulation::new(scenario, planner, negotiator, args.seed)?;
-            drive(sim, trace.as_mut())?
-        }
-    };
+    let result = with_simulation(
+        args.planner.into(),
+        scenario,
+        negotiator,
+        args.seed,
+        Drive {
+            trace: trace.as_mut(),
+        },
+    )??;
     let wall = started.elapsed().as_secs_f64();
     if let Some(mut t) = trace {
         t.flush().context("cannot write the trace")?;
@@ -214,30 +226,34 @@ fn run(args: RunArgs) -> Result<()> {
 }
 
 /// Steps the simulation to its end, streaming the trace if asked.
-fn drive<P: Planner>(
-    mut sim: Simulation<P>,
-    mut trace: Option<&mut BufWriter<File>>,
-) -> Result<RunResult> {
-    let write_rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
-        let t = sim.time();
-        for a in sim.agents() {
-            writeln!(
-                out,
-                "{t},{},{},{},{},{}",
-                a.id, a.pos.x, a.pos.y, a.vel.x, a.vel.y
-            )?;
-        }
-        Ok(())
-    };
-    if let Some(out) = trace.as_deref_mut() {
+struct Drive<'a> {
+    trace: Option<&'a mut BufWriter<File>>,
+}
+
+impl SimVisitor for Drive<'_> {
+    type Output = Result<RunResult>;
+
+    fn visit<P: Planner>(self, mut sim: Simulation<P>) -> Result<RunResult> {
+        let Some(out) = self.trace else {
+            return Ok(sim.run());
+        };
+        let rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
+            let t = sim.time();
+            for a in sim.agents() {
+                writeln!(
+                    out,
+                    "{t},{},{},{},{},{}",
+                    a.id, a.pos.x, a.pos.y, a.vel.x, a.vel.y
+                )?;
+            }
+            Ok(())
+        };
         writeln!(out, "t,agent,x,y,vx,vy").context("cannot write the trace")?;
-        write_rows(&sim, out).context("cannot write the trace")?;
-    }
-    while !sim.is_done() {
-        sim.step();
-        if let Some(out) = trace.as_deref_mut() {
-            write_rows(&sim, out).context("cannot write the trace")?;
+        rows(&sim, out).context("cannot write the trace")?;
+        while !sim.is_done() {
+            sim.step();
+            rows(&sim, out).context("cannot write the trace")?;
         }
+        Ok(sim.finish())
     }
-    Ok(sim.finish())
 }

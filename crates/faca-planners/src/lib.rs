@@ -1,10 +1,120 @@
 //! # faca-planners
 //!
-//! Local planners behind [`faca_core::planner::Planner`]. This crate holds
-//! FACA, the paper's roundabout potential field.
+//! Local planners behind [`faca_core::planner::Planner`]: FACA (the paper's
+//! roundabout potential field) and the baselines it is compared with.
+//! [`PlannerKind`] and [`with_simulation`] build any of them by name from a
+//! scenario's `[planner.<name>]` table.
 
+use std::fmt;
+use std::str::FromStr;
+
+use faca_core::negotiation::Negotiator;
+use faca_core::planner::Planner;
+use faca_core::scenario::{Scenario, ScenarioError};
+use faca_core::sim::Simulation;
+
+pub mod apf;
 pub mod faca;
 pub mod orca;
 
+pub use apf::{Apf, ApfParams};
 pub use faca::{Faca, FacaParams};
 pub use orca::{Orca, OrcaParams};
+
+/// The planners faca ships.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PlannerKind {
+    /// FACA, the paper's roundabout potential field.
+    Faca,
+    /// Classical APF (Khatib 1985).
+    Apf,
+}
+
+impl PlannerKind {
+    /// Every planner, in the order tables list them.
+    pub const ALL: [PlannerKind; 2] = [PlannerKind::Faca, PlannerKind::Apf];
+
+    /// The planner's name, as on the command line and in `[planner.<name>]`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlannerKind::Faca => "faca",
+            PlannerKind::Apf => "apf",
+        }
+    }
+}
+
+impl fmt::Display for PlannerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for PlannerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        PlannerKind::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = PlannerKind::ALL.iter().map(|p| p.name()).collect();
+                format!(
+                    "unknown planner `{s}` (expected one of {})",
+                    names.join(", ")
+                )
+            })
+    }
+}
+
+/// Why a run could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The scenario, or its `[planner.<name>]` table, is invalid.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The planner parameters parse but are out of range.
+    #[error("{0}")]
+    Params(String),
+}
+
+/// Something to do with a ready simulation, whatever its planner type
+/// (stream a trace, just run it, ...).
+pub trait SimVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Receives the simulation.
+    fn visit<P: Planner>(self, sim: Simulation<P>) -> Self::Output;
+}
+
+/// Runs `visitor` on a simulation of `scenario` with the planner `kind`,
+/// configured from the scenario's `[planner.<name>]` table.
+pub fn with_simulation<V: SimVisitor>(
+    kind: PlannerKind,
+    scenario: Scenario,
+    negotiator: Box<dyn Negotiator>,
+    seed: u64,
+    visitor: V,
+) -> Result<V::Output, SetupError> {
+    match kind {
+        PlannerKind::Faca => {
+            let params: FacaParams = scenario.planner_params(kind.name())?;
+            let planner = Faca::new(params).map_err(SetupError::Params)?;
+            Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
+        }
+        PlannerKind::Apf => {
+            let params: ApfParams = scenario.planner_params(kind.name())?;
+            let planner = Apf::new(params).map_err(SetupError::Params)?;
+            Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
+        }
+    }
+}
+
+/// A visitor that runs the simulation to its end.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunToEnd;
+
+impl SimVisitor for RunToEnd {
+    type Output = faca_core::result::RunResult;
+    fn visit<P: Planner>(self, sim: Simulation<P>) -> Self::Output {
+        sim.run()
+    }
+}
