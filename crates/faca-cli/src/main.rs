@@ -238,7 +238,8 @@ impl SimVisitor for Drive<'_> {
             return Ok(sim.run());
         };
         let rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
-            let t = sim.time();
+            // Rounded to the nanosecond so that 3 * 0.05 prints as 0.15.
+            let t = (sim.time() * 1e9).round() / 1e9;
             for a in sim.agents() {
                 writeln!(
                     out,

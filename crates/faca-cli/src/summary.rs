@@ -18,15 +18,15 @@ pub fn print(out: &mut impl Write, r: &RunResult, wall_s: f64, quiet: bool) -> i
         "faca run: scenario `{}`, {} agents, planner {}, negotiator {}, seed {}",
         r.scenario.name, n, r.planner, r.negotiator, r.seed
     )?;
-    let agent_steps: u64 = r.steps * n as u64;
     writeln!(
         out,
-        "{} steps of {} s ({:.2} s simulated) in {:.3} s wall ({:.0} agent-steps/s)\n",
+        "{} steps of {} s ({:.2} s simulated) in {:.3} s wall: {} agent-steps, {:.0} per second\n",
         r.steps,
         r.scenario.sim.dt,
         r.sim_time,
         wall_s,
-        agent_steps as f64 / wall_s.max(1e-9)
+        r.agent_steps,
+        r.agent_steps as f64 / wall_s.max(1e-9)
     )?;
     let rows: Vec<(&str, String)> = vec![
         (

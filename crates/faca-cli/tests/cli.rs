@@ -287,7 +287,7 @@ fn bad_scenarios_are_refused_with_file_line_field_and_value() {
 fn bad_flags_are_refused_without_panic() {
     for args in [
         &["run", "--preset", "gap", "--agents", "0"][..],
-        &["run", "--preset", "free", "--agents", "40"],
+        &["run", "--preset", "free", "--agents", "17"],
         &["run", "--set", "sim.dt=-1"],
         &["run", "no-such-file.toml"],
         &["run", "--threads", "0"],

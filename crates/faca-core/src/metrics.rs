@@ -94,17 +94,15 @@ impl Recorder {
         }
     }
 
-    /// Updates minimum distances and collisions for the agents in `grid`.
+    /// Updates each agent's minimum distance with its nearest neighbour in
+    /// the sampled state (exact, from the grid).
     pub fn observe(
         &mut self,
-        t: f64,
         grid: &Grid,
         positions: &[Vec2],
         radii: &[f64],
-        ids: &[u32],
         present: impl Fn(usize) -> bool,
     ) {
-        let reach = (2.0 * self.r_max).max(self.collision_distance);
         for i in 0..positions.len() {
             if !present(i) {
                 continue;
@@ -126,24 +124,61 @@ impl Recorder {
                 });
                 best
             };
-            if best < self.min_dist[i] {
-                self.min_dist[i] = best;
+            self.min_dist[i] = self.min_dist[i].min(best);
+        }
+    }
+
+    /// Checks one step of motion, `from -> to` for every agent, in
+    /// continuous time: for pairs that come near, the closest approach along
+    /// their straight-line motion updates minimum distances and collisions,
+    /// so robots cannot pass through each other between samples. `grid`
+    /// indexes `from`; `max_step` bounds any agent's displacement.
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe_motion(
+        &mut self,
+        t: f64,
+        grid: &Grid,
+        from: &[Vec2],
+        to: &[Vec2],
+        radii: &[f64],
+        ids: &[u32],
+        max_step: f64,
+        present: impl Fn(usize) -> bool,
+    ) {
+        let thr_max = (2.0 * self.r_max).max(self.collision_distance);
+        let reach = thr_max + 2.0 * max_step;
+        for i in 0..from.len() {
+            if !present(i) {
+                continue;
             }
-            if dc <= reach {
-                grid.for_each_within(positions, p, reach, |j, d2| {
-                    if j > i {
-                        let thr = (radii[i] + radii[j]).max(self.collision_distance);
-                        if d2 < thr * thr && self.collisions.insert(ordered(ids[i], ids[j])) {
-                            self.events.push(SafetyEvent {
-                                t,
-                                kind: "collision".into(),
-                                agents: vec![ids[i], ids[j]],
-                                at: (p + positions[j]) / 2.0,
-                            });
-                        }
-                    }
-                });
-            }
+            grid.for_each_within(from, from[i], reach, |j, _| {
+                if j <= i {
+                    return;
+                }
+                let p = from[i] - from[j];
+                let w = (to[i] - from[i]) - (to[j] - from[j]);
+                let ww = w.length_squared();
+                let s = if ww > 0.0 {
+                    (-p.dot(w) / ww).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let closest = (p + w * s).length();
+                let surface = closest - radii[i] - radii[j];
+                self.min_dist[i] = self.min_dist[i].min(surface);
+                self.min_dist[j] = self.min_dist[j].min(surface);
+                let thr = (radii[i] + radii[j]).max(self.collision_distance);
+                if closest < thr && self.collisions.insert(ordered(ids[i], ids[j])) {
+                    let at =
+                        (from[i] + (to[i] - from[i]) * s + from[j] + (to[j] - from[j]) * s) / 2.0;
+                    self.events.push(SafetyEvent {
+                        t,
+                        kind: "collision".into(),
+                        agents: vec![ids[i], ids[j]],
+                        at,
+                    });
+                }
+            });
         }
     }
 }
@@ -152,35 +187,159 @@ pub(crate) fn ordered(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
 }
 
-/// Kendall tau-b between "arrived earlier" and "has higher priority".
+/// Kendall tau-b between "arrived earlier" and "has higher priority",
+/// in O(n log n) (Knight's algorithm); `None` when undefined (fewer than
+/// two agents, or all tied on one side).
 pub fn kendall_tau(ttg: &[f64], priority: &[f64]) -> Option<f64> {
     let n = ttg.len();
-    let (mut c, mut d, mut tx, mut ty, mut n0) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for i in 0..n {
-        for j in i + 1..n {
-            n0 += 1.0;
-            let a = (ttg[j] - ttg[i]).signum() * f64::from(ttg[j] != ttg[i]);
-            let b = (priority[i] - priority[j]).signum() * f64::from(priority[i] != priority[j]);
-            if a == 0.0 {
-                tx += 1.0;
-            }
-            if b == 0.0 {
-                ty += 1.0;
-            }
-            if a * b > 0.0 {
-                c += 1.0;
-            } else if a * b < 0.0 {
-                d += 1.0;
-            }
+    if n < 2 || priority.len() != n {
+        return None;
+    }
+    // Concordance of (ttg, -priority): earlier arrival with higher priority.
+    let mut pairs: Vec<(f64, f64)> = ttg.iter().zip(priority).map(|(&t, &p)| (t, -p)).collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let n0 = (n * (n - 1) / 2) as f64;
+    let n1 = tied_pairs(&pairs, |a, b| a.0 == b.0);
+    let n3 = tied_pairs(&pairs, |a, b| a == b);
+    // Discordant pairs are the inversions of the second key.
+    let mut ys: Vec<f64> = pairs.iter().map(|p| p.1).collect();
+    let swaps = merge_count(&mut ys);
+    let n2 = tied_pairs(&ys, |a, b| a == b);
+    let denom = ((n0 - n1) * (n0 - n2)).sqrt();
+    (denom > 0.0).then(|| (n0 - n1 - n2 + n3 - 2.0 * swaps as f64) / denom)
+}
+
+/// Number of pairs within runs of consecutive equal elements.
+fn tied_pairs<T>(sorted: &[T], same: impl Fn(&T, &T) -> bool) -> f64 {
+    let mut total = 0.0;
+    let mut run = 1.0;
+    for w in sorted.windows(2) {
+        if same(&w[0], &w[1]) {
+            run += 1.0;
+        } else {
+            total += run * (run - 1.0) / 2.0;
+            run = 1.0;
         }
     }
-    let denom = ((n0 - tx) * (n0 - ty)).sqrt();
-    (denom > 0.0).then(|| (c - d) / denom)
+    total + run * (run - 1.0) / 2.0
+}
+
+/// Sorts `v` and returns its number of inversions (strictly out of order).
+fn merge_count(v: &mut [f64]) -> u64 {
+    let n = v.len();
+    if n < 2 {
+        return 0;
+    }
+    let mid = n / 2;
+    let mut swaps = merge_count(&mut v[..mid]) + merge_count(&mut v[mid..]);
+    let mut merged = Vec::with_capacity(n);
+    let (mut i, mut j) = (0, mid);
+    while i < mid && j < n {
+        if v[j] < v[i] {
+            swaps += (mid - i) as u64;
+            merged.push(v[j]);
+            j += 1;
+        } else {
+            merged.push(v[i]);
+            i += 1;
+        }
+    }
+    merged.extend_from_slice(&v[i..mid]);
+    merged.extend_from_slice(&v[j..n]);
+    v.copy_from_slice(&merged);
+    swaps
+}
+
+/// True when every agent arrived strictly before every agent of lower
+/// priority (`None` = never arrived, which fails the match). O(n log n).
+pub fn priority_order_match(ttg: &[Option<f64>], priority: &[f64]) -> bool {
+    let Some(times) = ttg.iter().copied().collect::<Option<Vec<f64>>>() else {
+        return false;
+    };
+    let mut order: Vec<usize> = (0..times.len()).collect();
+    order.sort_by(|&a, &b| priority[b].total_cmp(&priority[a]));
+    // Walk the priority levels from the highest down: each level must
+    // arrive strictly after everyone above it.
+    let mut latest_above = f64::NEG_INFINITY;
+    let mut k = 0;
+    while k < order.len() {
+        let level = priority[order[k]];
+        let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
+        while k < order.len() && priority[order[k]] == level {
+            first = first.min(times[order[k]]);
+            last = last.max(times[order[k]]);
+            k += 1;
+        }
+        if first <= latest_above {
+            return false;
+        }
+        latest_above = latest_above.max(last);
+    }
+    true
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn brute_tau(ttg: &[f64], prio: &[f64]) -> Option<f64> {
+        let n = ttg.len();
+        let (mut c, mut d, mut tx, mut ty, mut n0) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            for j in i + 1..n {
+                n0 += 1.0;
+                let a = ttg[j].total_cmp(&ttg[i]) as i32;
+                let b = prio[i].total_cmp(&prio[j]) as i32;
+                tx += f64::from(a == 0);
+                ty += f64::from(b == 0);
+                c += f64::from(a * b > 0);
+                d += f64::from(a * b < 0);
+            }
+        }
+        let denom = ((n0 - tx) * (n0 - ty)).sqrt();
+        (denom > 0.0).then(|| (c - d) / denom)
+    }
+
+    #[test]
+    fn fast_kendall_tau_matches_the_definition() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for n in [2, 3, 10, 57] {
+            for _ in 0..20 {
+                // Coarse values, so that ties occur on both sides.
+                let t: Vec<f64> = (0..n)
+                    .map(|_| f64::from(rng.random_range(0..6u8)))
+                    .collect();
+                let p: Vec<f64> = (0..n)
+                    .map(|_| f64::from(rng.random_range(0..6u8)))
+                    .collect();
+                match (kendall_tau(&t, &p), brute_tau(&t, &p)) {
+                    (Some(a), Some(b)) => assert!((a - b).abs() < 1e-12, "{a} vs {b}"),
+                    (a, b) => assert_eq!(a, b),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn priority_order_needs_strictly_earlier_arrival() {
+        let p = [3.0, 2.0, 1.0];
+        assert!(priority_order_match(&[Some(1.0), Some(2.0), Some(3.0)], &p));
+        assert!(
+            !priority_order_match(&[Some(1.0), Some(1.0), Some(3.0)], &p),
+            "tie"
+        );
+        assert!(!priority_order_match(
+            &[Some(2.0), Some(1.0), Some(3.0)],
+            &p
+        ));
+        assert!(!priority_order_match(&[Some(1.0), Some(2.0), None], &p));
+        // Equal priorities may arrive in any order.
+        assert!(priority_order_match(
+            &[Some(2.0), Some(1.0), Some(3.0)],
+            &[2.0, 2.0, 1.0]
+        ));
+    }
 
     #[test]
     fn kendall_tau_extremes() {

@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::NegotiationParams;
+use crate::params::{NegotiationParams, TIME_EPS};
 
 /// What a robot knows about itself when it speaks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,9 +196,12 @@ enum PairState {
         p_hi: f64,
         versions: (u32, u32),
     },
+    /// The last dialogue failed; `last` keeps the agreement before it,
+    /// which still holds ("without agreement nothing changes").
     Failed {
         versions: (u32, u32),
         at: f64,
+        last: Option<(f64, f64)>,
     },
 }
 
@@ -230,9 +233,6 @@ pub struct NegotiationHub {
     dialogues: Vec<Dialogue>,
 }
 
-/// Slack for comparing simulated times built from sums of `dt`.
-const TIME_EPS: f64 = 1e-9;
-
 impl NegotiationHub {
     /// A hub with the given protocol parameters.
     pub fn new(params: NegotiationParams) -> Self {
@@ -242,19 +242,20 @@ impl NegotiationHub {
         }
     }
 
-    /// Believed priority ratio `rho_hat_j / rho_hat_i` of agent `i` about
-    /// agent `j`; 1 when they have never agreed.
-    pub fn ratio(&self, i: usize, j: usize) -> f64 {
+    /// Believed priority ratio `rho_hat_j / rho_i` of agent `i` about agent
+    /// `j`: the priority `j` stated in their last agreement over `i`'s own
+    /// current priority `own` (a robot knows its own priority at once,
+    /// method.md section 8); 1 ("equal") when they have never agreed.
+    pub fn ratio(&self, i: usize, j: usize, own: f64) -> f64 {
         let key = (i.min(j), i.max(j));
-        match self.pairs.get(&key) {
-            Some(PairState::Agreed { p_lo, p_hi, .. }) => {
-                if i < j {
-                    p_hi / p_lo
-                } else {
-                    p_lo / p_hi
-                }
-            }
-            _ => 1.0,
+        let agreed = match self.pairs.get(&key) {
+            Some(PairState::Agreed { p_lo, p_hi, .. }) => Some((*p_lo, *p_hi)),
+            Some(PairState::Failed { last, .. }) => *last,
+            None => None,
+        };
+        match agreed {
+            Some((p_lo, p_hi)) => (if i < j { p_hi } else { p_lo }) / own,
+            None => 1.0,
         }
     }
 
@@ -303,11 +304,17 @@ impl NegotiationHub {
             if d.messages.len() as u32 >= self.params.max_turns {
                 d.ended_at = Some(now);
                 d.outcome = Outcome::NoAgreement;
+                let last = match self.pairs.get(&key) {
+                    Some(PairState::Agreed { p_lo, p_hi, .. }) => Some((*p_lo, *p_hi)),
+                    Some(PairState::Failed { last, .. }) => *last,
+                    None => None,
+                };
                 self.pairs.insert(
                     key,
                     PairState::Failed {
                         versions: session.versions,
                         at: now,
+                        last,
                     },
                 );
                 self.sessions.remove(&key);
@@ -345,9 +352,9 @@ impl NegotiationHub {
                 None => "conflict",
                 Some(PairState::Agreed { versions: v, .. }) if *v == versions => continue,
                 Some(PairState::Agreed { .. }) => "priority changed since the last agreement",
-                Some(PairState::Failed { versions: v, at })
-                    if *v == versions && now < at + self.params.retry_after - TIME_EPS =>
-                {
+                Some(PairState::Failed {
+                    versions: v, at, ..
+                }) if *v == versions && now < at + self.params.retry_after - TIME_EPS => {
                     continue;
                 }
                 Some(PairState::Failed { .. }) => "retry after a dialogue without agreement",
@@ -587,7 +594,11 @@ mod protocol_tests {
             versions: [0, 0],
         };
         hub.start(0.0, &[(0, 1)], &Stater, &src);
-        assert_eq!(hub.ratio(0, 1), 1.0, "nothing agreed yet");
+        assert_eq!(
+            hub.ratio(0, 1, src.priorities[0]),
+            1.0,
+            "nothing agreed yet"
+        );
         hub.deliver(0.25, &Stater, &src);
         assert_eq!(
             hub.dialogues()[0].messages.len(),
@@ -596,13 +607,13 @@ mod protocol_tests {
         );
         hub.deliver(0.5, &Stater, &src);
         // Robot 1 (higher) answered and claimed right of way: a proposal.
-        assert_eq!(hub.ratio(0, 1), 1.0);
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 1.0);
         hub.deliver(1.0, &Stater, &src);
         // Robot 0 yields at 1.0; its message arrives at 1.5.
-        assert_eq!(hub.ratio(0, 1), 1.0);
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 1.0);
         hub.deliver(1.5, &Stater, &src);
-        assert_eq!(hub.ratio(0, 1), 4.0);
-        assert_eq!(hub.ratio(1, 0), 0.25);
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 4.0);
+        assert_eq!(hub.ratio(1, 0, src.priorities[1]), 0.25);
         let d = &hub.dialogues()[0];
         assert_eq!(d.ended_at, Some(1.5));
         assert!(matches!(d.outcome, Outcome::Agreed { .. }));
@@ -610,19 +621,23 @@ mod protocol_tests {
         // A fresh agreement is not renegotiated ...
         hub.start(2.0, &[(0, 1)], &Stater, &src);
         assert_eq!(hub.dialogue_count(), 1);
-        // ... a stale one is, and the old beliefs hold until it completes.
-        src.priorities = [5.0, 4.0];
-        src.versions = [1, 0];
+        // ... a stale one is. Robot 1's priority drops to 0.5: robot 1 knows
+        // at once, robot 0 keeps believing 4.0 until the dialogue completes.
+        src.priorities = [1.0, 0.5];
+        src.versions = [0, 1];
         hub.start(3.0, &[(0, 1)], &Stater, &src);
         assert_eq!(hub.dialogue_count(), 2);
         assert_eq!(
             hub.dialogues()[1].reason,
             "priority changed since the last agreement"
         );
-        assert_eq!(hub.ratio(0, 1), 4.0);
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 4.0);
+        assert_eq!(hub.ratio(1, 0, src.priorities[1]), 2.0);
+        // Robot 1 answers at 3.5 and yields to robot 0 (delivered at 4.0).
         hub.deliver(3.5, &Stater, &src);
-        // Robot 1 yields to the new, higher robot 0 (delivered at 4.0).
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 4.0);
         hub.deliver(4.0, &Stater, &src);
-        assert_eq!(hub.ratio(0, 1), 0.8);
+        assert_eq!(hub.ratio(0, 1, src.priorities[0]), 0.5);
+        assert_eq!(hub.ratio(1, 0, src.priorities[1]), 2.0);
     }
 }

@@ -3,6 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Slack for comparing simulated times built from multiples of `dt` (s).
+pub const TIME_EPS: f64 = 1e-9;
+
 /// Time stepping, arrival and safety accounting (`[sim]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -61,12 +61,13 @@ impl Preset {
         }
     }
 
-    /// Most agents the preset can hold: the arc spaces agents pi/16 apart,
-    /// so a 33rd would start on top of the first.
+    /// Most agents the preset can hold. The arc spaces agents pi/16 apart
+    /// round the bearing pi; beyond 16 the outermost start at or past
+    /// `x = 0`, on the gap preset's wall or on the goals' side.
     pub fn max_agents(self) -> usize {
         match self {
             Preset::Circle => 1_000_000,
-            _ => 32,
+            _ => 16,
         }
     }
 
@@ -79,7 +80,7 @@ impl Preset {
         }
         if n > self.max_agents() {
             return Err(format!(
-                "preset `{self}` holds at most {} agents (its arc spaces them pi/16 apart), got {n}",
+                "preset `{self}` holds at most {} agents (its arc spaces them pi/16 apart, all on the side x < 0), got {n}",
                 self.max_agents()
             ));
         }
@@ -230,7 +231,7 @@ mod tests {
     #[test]
     fn every_preset_is_valid() {
         for p in Preset::ALL {
-            for n in [1, 4, 8, 32, 100] {
+            for n in [1, 4, 8, 16, 17, 100] {
                 match p.try_build(n) {
                     Ok(s) => s.validate().unwrap_or_else(|e| panic!("{p} {n}: {e}")),
                     Err(e) => assert!(n > p.max_agents(), "{e}"),

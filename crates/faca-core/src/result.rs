@@ -84,6 +84,9 @@ pub struct RunResult {
     pub seed: u64,
     /// Steps simulated.
     pub steps: u64,
+    /// Agent-steps planned (agents that had not yet arrived, summed over
+    /// steps).
+    pub agent_steps: u64,
     /// Simulated time at the end (s).
     pub sim_time: f64,
     /// The metrics.

@@ -141,6 +141,9 @@ pub enum Origin {
     Code,
     /// A built-in preset.
     Preset(String),
+    /// Another origin with `--set` overrides applied (no line numbers: the
+    /// values no longer match the file's text).
+    Overridden(String),
     /// A TOML file (path as given) with its text, kept to locate errors.
     File {
         /// Path as the user gave it.
@@ -155,6 +158,7 @@ impl fmt::Display for Origin {
         match self {
             Origin::Code => write!(f, "scenario"),
             Origin::Preset(p) => write!(f, "preset `{p}`"),
+            Origin::Overridden(o) => write!(f, "{o} with --set"),
             Origin::File { path, .. } => write!(f, "{path}"),
         }
     }
@@ -259,10 +263,7 @@ impl Scenario {
         let text = toml::to_string(&doc).map_err(|e| err("scenario", e.to_string()))?;
         let mut out: Scenario = toml::from_str(&text)
             .map_err(|e| err(&overrides.join(" "), e.message().trim().replace('\n', " ")))?;
-        out.origin = match &self.origin {
-            Origin::Code => Origin::Code,
-            o => Origin::Preset(format!("{o} with --set")),
-        };
+        out.origin = Origin::Overridden(self.origin.to_string());
         out.validate()?;
         Ok(out)
     }
@@ -296,6 +297,18 @@ impl Scenario {
             let path = [Seg::Key("planner"), Seg::Key(name)];
             self.error_at(&path, key.as_deref(), field, message)
         })
+    }
+
+    /// An error about field `field` of `[planner.<name>]`, located in the
+    /// file when the scenario came from one.
+    pub fn planner_error(&self, name: &str, field: &str, message: String) -> ScenarioError {
+        let path = [Seg::Key("planner"), Seg::Key(name)];
+        self.error_at(
+            &path,
+            Some(field),
+            format!("planner.{name}.{field}"),
+            message,
+        )
     }
 
     fn error_at(
@@ -342,6 +355,16 @@ impl Scenario {
         }
         positive(sim.goal_tolerance).map_err(|m| top("sim", "goal_tolerance", m))?;
         non_negative(sim.collision_distance).map_err(|m| top("sim", "collision_distance", m))?;
+        if sim.collision_distance <= 0.0 && self.agents.iter().any(|a| a.radius <= 0.0) {
+            return Err(top(
+                "sim",
+                "collision_distance",
+                format!(
+                    "{}: point robots (radius 0) need a collision distance > 0",
+                    sim.collision_distance
+                ),
+            ));
+        }
         positive(sim.sensing_range).map_err(|m| top("sim", "sensing_range", m))?;
         positive(self.conflict.distance).map_err(|m| top("conflict", "distance", m))?;
         non_negative(self.conflict.horizon).map_err(|m| top("conflict", "horizon", m))?;

@@ -9,9 +9,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
-use crate::geometry::Vec2;
+use crate::geometry::{Segment, Vec2};
 use crate::grid::Grid;
-use crate::metrics::{Metrics, Recorder, kendall_tau, ordered};
+use crate::metrics::{Metrics, Recorder, kendall_tau, ordered, priority_order_match};
 use crate::negotiation::{NegotiationHub, Negotiator, Outcome, Profile, ProfileSource};
 use crate::planner::{AgentState, AgentView, Command, Neighbour, Planner, closest_approach};
 use crate::result::{AgentResult, PriorityEvent, RunResult, SafetyEvent};
@@ -20,8 +20,7 @@ use crate::world::StaticWorld;
 
 /// Agents are planned in chunks of this many, one scratch buffer per chunk.
 const CHUNK: usize = 256;
-/// Slack for comparing simulated times built from multiples of `dt`.
-const TIME_EPS: f64 = 1e-9;
+use crate::params::TIME_EPS;
 
 #[derive(Debug, Clone)]
 enum EventKind {
@@ -61,6 +60,14 @@ pub struct Simulation<P: Planner> {
     wall_hits: Vec<u32>,
     memory: Vec<P::Memory>,
     commands: Vec<Command>,
+    /// Positions after the step's motion (scratch for the safety check).
+    new_positions: Vec<Vec2>,
+    /// Whether each agent had arrived when the step began.
+    arrived_before: Vec<bool>,
+    /// The largest max speed of any agent (m/s).
+    max_speed: f64,
+    /// Agent-steps actually planned (active agents only).
+    agent_steps: u64,
     events: Vec<Event>,
     next_event: usize,
     priority_log: Vec<PriorityEvent>,
@@ -172,6 +179,12 @@ impl<P: Planner> Simulation<P> {
         let max_steps = (sim.time_limit / sim.dt - TIME_EPS).ceil().max(0.0) as u64;
         let world = StaticWorld::new(scenario.obstacles.clone(), scenario.walls.clone());
         planner.prepare(&world);
+        let max_speed = agents.iter().map(|a| a.max_speed).fold(0.0, f64::max);
+        let tol = sim.goal_tolerance;
+        let arrived_at = agents
+            .iter()
+            .map(|a| ((a.goal - a.pos).length() <= tol).then_some(0.0))
+            .collect();
         Self {
             rec: Recorder::new(&radii, sim.collision_distance),
             hub: NegotiationHub::new(scenario.negotiation.clone()),
@@ -184,13 +197,17 @@ impl<P: Planner> Simulation<P> {
             ids: agents.iter().map(|a| a.id).collect(),
             radii,
             agents,
-            arrived_at: vec![None; n],
+            arrived_at,
             versions: vec![0; n],
             path_length: vec![0.0; n],
             gap_passages: vec![0; n],
             wall_hits: vec![0; n],
             memory: vec![P::Memory::default(); n],
             commands: vec![Command::default(); n],
+            new_positions: vec![Vec2::ZERO; n],
+            arrived_before: vec![false; n],
+            max_speed,
+            agent_steps: 0,
             events,
             next_event: 0,
             priority_log: Vec::new(),
@@ -258,14 +275,12 @@ impl<P: Planner> Simulation<P> {
         self.hub.deliver(t, &*self.negotiator, &profiles);
 
         self.index();
-        self.rec.observe(
-            t,
-            &self.grid,
-            &self.positions,
-            &self.radii,
-            &self.ids,
-            |i| !(self.scenario.sim.arrived_agents_leave && self.arrived_at[i].is_some()),
-        );
+        let leave = self.scenario.sim.arrived_agents_leave;
+        let arrived = &self.arrived_at;
+        self.rec
+            .observe(&self.grid, &self.positions, &self.radii, |i| {
+                !(leave && arrived[i].is_some())
+            });
 
         let conflicts = self.plan(t);
         for &(i, j) in &conflicts {
@@ -281,12 +296,32 @@ impl<P: Planner> Simulation<P> {
         self.hub.start(t, &conflicts, &*self.negotiator, &profiles);
 
         self.integrate(t);
+        // Continuous-time safety check of the motion just made, against the
+        // grid of the step's start positions (which still holds the agents
+        // that arrived during the step).
+        for (n, a) in self.new_positions.iter_mut().zip(&self.agents) {
+            *n = a.pos;
+        }
+        let dt = self.scenario.sim.dt;
+        self.rec.observe_motion(
+            t + dt,
+            &self.grid,
+            &self.positions,
+            &self.new_positions,
+            &self.radii,
+            &self.ids,
+            self.max_speed * dt,
+            |i| !(leave && self.arrived_before[i]),
+        );
         self.step += 1;
     }
 
     fn index(&mut self) {
         for (p, a) in self.positions.iter_mut().zip(&self.agents) {
             *p = a.pos;
+        }
+        for (b, a) in self.arrived_before.iter_mut().zip(&self.arrived_at) {
+            *b = a.is_some();
         }
         let leave = self.scenario.sim.arrived_agents_leave;
         let arrived = &self.arrived_at;
@@ -379,6 +414,7 @@ impl<P: Planner> Simulation<P> {
             if self.arrived_at[i].is_some() {
                 continue;
             }
+            self.agent_steps += 1;
             let cmd = self.commands[i];
             if cmd.fallback {
                 self.rec.planner_fallbacks += 1;
@@ -409,8 +445,9 @@ impl<P: Planner> Simulation<P> {
                     });
                 }
             }
+            let motion = Segment::new(old, new);
             for (k, o) in self.world.obstacles().iter().enumerate() {
-                if (new - o.center).length() < o.radius + a.radius - TIME_EPS
+                if motion.distance(o.center) < o.radius + a.radius - TIME_EPS
                     && self.rec.obstacle_hits.insert((a.id, k as u32))
                 {
                     self.rec.events.push(SafetyEvent {
@@ -426,7 +463,7 @@ impl<P: Planner> Simulation<P> {
             self.path_length[i] += (new - old).length();
             if (new - a.goal).length() <= tol {
                 a.vel = Vec2::ZERO;
-                self.arrived_at[i] = Some(t + dt);
+                self.arrived_at[i] = Some((self.step + 1) as f64 * dt);
             }
         }
     }
@@ -436,15 +473,11 @@ impl<P: Planner> Simulation<P> {
         let t = self.time();
         self.index();
         let leave = self.scenario.sim.arrived_agents_leave;
-        let arrived = self.arrived_at.clone();
-        self.rec.observe(
-            t,
-            &self.grid,
-            &self.positions,
-            &self.radii,
-            &self.ids,
-            |i| !(leave && arrived[i].is_some()),
-        );
+        let arrived = &self.arrived_at;
+        self.rec
+            .observe(&self.grid, &self.positions, &self.radii, |i| {
+                !(leave && arrived[i].is_some())
+            });
         let metrics = self.metrics();
         let agents = (0..self.agents.len())
             .map(|i| AgentResult {
@@ -474,6 +507,7 @@ impl<P: Planner> Simulation<P> {
             negotiator: self.negotiator.name().to_string(),
             seed: self.seed,
             steps: self.step,
+            agent_steps: self.agent_steps,
             sim_time: t,
             metrics,
             agents,
@@ -511,16 +545,6 @@ impl<P: Planner> Simulation<P> {
             (None, Some(_)) => true,
             _ => false,
         };
-        // A higher priority must arrive strictly earlier; a tie in arrival
-        // between different priorities does not express their order.
-        let mut order_ok = all;
-        for i in 0..n {
-            for j in 0..n {
-                if prio[i] > prio[j] && ttg[i] >= ttg[j] {
-                    order_ok = false;
-                }
-            }
-        }
         let (at, ap): (Vec<f64>, Vec<f64>) =
             (0..n).filter_map(|i| ttg[i].map(|t| (t, prio[i]))).unzip();
         let index_of: HashMap<u32, usize> = self
@@ -555,7 +579,7 @@ impl<P: Planner> Simulation<P> {
             obstacle_collisions,
             wall_crossings,
             flow_rate,
-            priority_order_match: order_ok,
+            priority_order_match: priority_order_match(&ttg, &prio),
             kendall_tau: kendall_tau(&at, &ap),
             fairness_violations,
             negotiations: dialogues.len(),
@@ -612,7 +636,7 @@ impl<P: Planner> PlanContext<'_, P> {
                     conflicts.push((i, j));
                 }
                 let priority_ratio = if self.beliefs && !arrived {
-                    self.hub.ratio(i, j)
+                    self.hub.ratio(i, j, me.priority)
                 } else {
                     1.0
                 };

@@ -89,9 +89,18 @@ impl Wall {
 pub struct Target {
     /// The point to steer to (m).
     pub point: Vec2,
-    /// Centre of the gap the agent is bound for, while it is on the near
-    /// side of that gap's wall; `None` when `point` is the goal.
-    pub gap: Option<Vec2>,
+    /// The gap the agent is bound for, while it is on the near side of that
+    /// gap's wall; `None` when `point` is the goal.
+    pub gap: Option<GapRef>,
+}
+
+/// A gap, by its centre and the index of its wall in [`StaticWorld::walls`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GapRef {
+    /// Centre of the gap (m).
+    pub center: Vec2,
+    /// Index of the wall that holds it.
+    pub wall: usize,
 }
 
 impl Target {
@@ -168,8 +177,8 @@ impl StaticWorld {
     /// Stateless, so an agent switches to its goal as soon as it is past the
     /// wall line.
     pub fn route_target(&self, pos: Vec2, goal: Vec2) -> Target {
-        let mut best: Option<(f64, Vec2, Vec2)> = None;
-        for wall in &self.walls {
+        let mut best: Option<(f64, Vec2, GapRef)> = None;
+        for (wi, wall) in self.walls.iter().enumerate() {
             if wall.gaps.is_empty() {
                 continue;
             }
@@ -200,13 +209,20 @@ impl StaticWorld {
                     let n = crate::geometry::xi(line.direction()) * -sg.signum();
                     aim += n * (g.width / 2.0);
                 }
-                best = Some((t, aim, g.center));
+                best = Some((
+                    t,
+                    aim,
+                    GapRef {
+                        center: g.center,
+                        wall: wi,
+                    },
+                ));
             }
         }
         match best {
-            Some((_, point, center)) => Target {
+            Some((_, point, gap)) => Target {
                 point,
-                gap: Some(center),
+                gap: Some(gap),
             },
             None => Target {
                 point: goal,
@@ -215,13 +231,22 @@ impl StaticWorld {
         }
     }
 
-    /// Signed side of `p` relative to the wall that holds the gap centred
-    /// at `gap_center` (0 if no wall holds it).
-    pub fn side_of_gap_wall(&self, gap_center: Vec2, p: Vec2) -> f64 {
+    /// The gap nearest to `p`, if any wall has one.
+    pub fn nearest_gap(&self, p: Vec2) -> Option<GapRef> {
         self.walls
             .iter()
-            .find(|w| w.gaps.iter().any(|g| g.center == gap_center))
-            .map_or(0.0, |w| w.line().side(p))
+            .enumerate()
+            .flat_map(|(wall, w)| {
+                w.gaps.iter().map(move |g| GapRef {
+                    center: g.center,
+                    wall,
+                })
+            })
+            .min_by(|a, b| {
+                (a.center - p)
+                    .length_squared()
+                    .total_cmp(&(b.center - p).length_squared())
+            })
     }
 
     /// Distance from a disc (centre `pos`, radius `radius`) to the nearest
@@ -338,11 +363,11 @@ mod tests {
         let w = gap_world();
         let goal = Vec2::new(5.0, 3.0);
         let before = w.route_target(Vec2::new(-5.0, 4.0), goal);
-        assert_eq!(before.gap, Some(Vec2::ZERO));
+        assert_eq!(before.gap.map(|g| g.center), Some(Vec2::ZERO));
         assert_eq!(before.point, Vec2::ZERO);
         // In the gap's mouth it aims through the gap.
         let mouth = w.route_target(Vec2::new(-0.3, 0.2), goal);
-        assert_eq!(mouth.gap, Some(Vec2::ZERO));
+        assert_eq!(mouth.gap.map(|g| (g.center, g.wall)), Some((Vec2::ZERO, 0)));
         assert_eq!(mouth.point, Vec2::new(0.5, 0.0));
         let after = w.route_target(Vec2::new(0.1, 0.0), goal);
         assert!(!after.is_subgoal());

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ParamError;
 use faca_core::geometry::{EPS, Vec2, unit};
 use faca_core::planner::{AgentView, Command, Planner};
 
@@ -54,7 +55,7 @@ impl Default for ApfParams {
 
 impl ApfParams {
     /// Refuses parameters the method cannot use, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParamError> {
         let checks = [
             ("eta_a", self.eta_a, self.eta_a > 0.0),
             ("d_star", self.d_star, self.d_star > 0.0),
@@ -71,7 +72,7 @@ impl ApfParams {
         ];
         for (name, v, ok) in checks {
             if !v.is_finite() || !ok {
-                return Err(format!("planner.apf.{name} = {v} is out of range"));
+                return Err(ParamError::new(name, v, "is out of range"));
             }
         }
         Ok(())
@@ -94,7 +95,7 @@ pub struct Apf {
 
 impl Apf {
     /// APF with the given parameters (validated).
-    pub fn new(params: ApfParams) -> Result<Self, String> {
+    pub fn new(params: ApfParams) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self { params })
     }

@@ -3,9 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ParamError;
 use faca_core::geometry::{EPS, Vec2, unit, xi};
 use faca_core::planner::{AgentView, Command, Neighbour, Planner};
-use faca_core::world::Target;
+use faca_core::world::{GapRef, StaticWorld, Target};
 
 /// FACA's parameters. Every field has a serde default and can be set from a
 /// scenario file under `[planner.faca]`.
@@ -96,7 +97,7 @@ impl Default for FacaParams {
 
 impl FacaParams {
     /// Refuses parameters the method cannot use, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParamError> {
         let checks: [(&str, f64, bool); 16] = [
             (
                 "yield_exponent",
@@ -137,25 +138,21 @@ impl FacaParams {
         ];
         for (name, v, ok) in checks {
             if !v.is_finite() || !ok {
-                return Err(format!("planner.faca.{name} = {v} is out of range"));
+                return Err(ParamError::new(name, v, "is out of range"));
             }
         }
         if let Some(r) = self.max_turn_rate
             && !(r.is_finite() && r > 0.0)
         {
-            return Err(format!("planner.faca.max_turn_rate = {r} must be > 0"));
+            return Err(ParamError::new("max_turn_rate", r, "must be > 0"));
         }
-        if !self.agent_clearance.is_finite() {
-            return Err(format!(
-                "planner.faca.agent_clearance = {} is not finite",
-                self.agent_clearance
-            ));
-        }
-        if !self.clearance.is_finite() {
-            return Err(format!(
-                "planner.faca.clearance = {} is not finite",
-                self.clearance
-            ));
+        for (name, v) in [
+            ("agent_clearance", self.agent_clearance),
+            ("clearance", self.clearance),
+        ] {
+            if !v.is_finite() {
+                return Err(ParamError::new(name, v, "is not finite"));
+            }
         }
         Ok(())
     }
@@ -195,7 +192,7 @@ pub struct Faca {
 
 impl Faca {
     /// FACA with the given parameters (validated).
-    pub fn new(params: FacaParams) -> Result<Self, String> {
+    pub fn new(params: FacaParams) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self { params })
     }
@@ -304,80 +301,94 @@ impl Faca {
     }
 }
 
+/// One robot as the gap queue sees it.
+#[derive(Debug, Clone, Copy)]
+struct InQueue {
+    index: usize,
+    pos: Vec2,
+    vel: Vec2,
+}
+
 impl Faca {
-    /// Speed factor from the gap queue: 1 unless an agent ahead of this one
-    /// in the queue (nearer the gap, ties by index, or already through the
-    /// wall) is closer than `queue_spacing`.
-    ///
-    /// The queue is first come, first served. Ordering it by believed
-    /// priority instead would make a robot already in the gap stop for one
-    /// still approaching, which blocks the gap; priority acts through the
-    /// yield factor while the robots approach.
-    /// True when `n` is ahead of this agent in the queue for the gap the
-    /// agent is bound for: through the wall already, or nearer the gap
-    /// centre (ties by index).
-    fn queued_behind(&self, view: &AgentView<'_>, gap: Vec2, n: &Neighbour) -> bool {
-        let w = gap;
-        let my_side = view.world.side_of_gap_wall(w, view.agent.pos);
-        let past = view.world.side_of_gap_wall(w, n.pos) * my_side < 0.0;
-        let (mine, theirs) = ((view.agent.pos - w).length(), (n.pos - w).length());
-        past || theirs < mine || (theirs == mine && n.index < view.index)
+    /// Whether `a` goes before `b` through `gap`: `a` has come through
+    /// already (it is on the other side of the wall from `b` and moving away
+    /// from it), or it is nearer the gap centre (ties by index). A robot on
+    /// the far side that is still approaching queues like everyone else, so
+    /// two-way traffic takes turns instead of each side waiting for the
+    /// other.
+    fn precedes(world: &StaticWorld, gap: GapRef, a: InQueue, b: InQueue) -> bool {
+        let line = world.walls()[gap.wall].line();
+        let (side_a, side_b) = (line.side(a.pos), line.side(b.pos));
+        if side_a * side_b < 0.0 {
+            let away = xi(line.direction()) * -side_a.signum();
+            if a.vel.dot(away) > 0.0 {
+                return true;
+            }
+        }
+        let (da, db) = ((a.pos - gap.center).length(), (b.pos - gap.center).length());
+        da < db || (da == db && a.index < b.index)
     }
 
-    /// True when this agent has passed or leads the queue of a gap that
-    /// `n` is waiting at, so `n` waits for it and it must not wait for `n`.
+    fn me(view: &AgentView<'_>) -> InQueue {
+        InQueue {
+            index: view.index,
+            pos: view.agent.pos,
+            vel: view.agent.vel,
+        }
+    }
+
+    fn them(n: &Neighbour) -> InQueue {
+        InQueue {
+            index: n.index,
+            pos: n.pos,
+            vel: n.vel,
+        }
+    }
+
+    /// True when this agent goes before `n` in the queue of the gap `n` is
+    /// waiting at (the gap nearest to `n`, whose target this agent cannot
+    /// know), so `n` waits for it and it need not dodge `n`.
     fn ahead_in_queue(&self, view: &AgentView<'_>, n: &Neighbour) -> bool {
-        let p = &self.params;
-        if p.queue_range <= 0.0 {
+        let r = self.params.queue_range;
+        if r <= 0.0 {
             return false;
         }
-        // The neighbour's target is unknown; the gap nearest to it stands in.
-        let Some(gap) = view
-            .world
-            .walls()
-            .iter()
-            .flat_map(|w| &w.gaps)
-            .min_by(|a, b| {
-                (a.center - n.pos)
-                    .length_squared()
-                    .total_cmp(&(b.center - n.pos).length_squared())
-            })
-        else {
-            return false;
-        };
-        let w = gap.center;
-        let theirs = (n.pos - w).length();
-        if theirs > p.queue_range {
-            return false;
+        match view.world.nearest_gap(n.pos) {
+            Some(gap) if (n.pos - gap.center).length() <= r => {
+                Self::precedes(view.world, gap, Self::me(view), Self::them(n))
+            }
+            _ => false,
         }
-        let me = view.agent;
-        let mine = (me.pos - w).length();
-        let past =
-            view.world.side_of_gap_wall(w, n.pos) * view.world.side_of_gap_wall(w, me.pos) < 0.0;
-        past || mine < theirs || (mine == theirs && view.index < n.index)
     }
 
     /// True when this agent and `n` both stand in the queue zone of the gap
     /// this agent is bound for.
     fn both_queued(&self, view: &AgentView<'_>, target: Target, n: &Neighbour) -> bool {
         let r = self.params.queue_range;
-        target.gap.is_some_and(|w| {
-            r > 0.0 && (view.agent.pos - w).length() <= r && (n.pos - w).length() <= r
+        target.gap.is_some_and(|g| {
+            r > 0.0 && (view.agent.pos - g.center).length() <= r && (n.pos - g.center).length() <= r
         })
     }
 
+    /// Speed factor from the gap queue: 1 unless a robot that goes before
+    /// this one is closer than `queue_spacing`; 0 at `queue_stop`.
+    ///
+    /// The queue is first come, first served. Ordering it by believed
+    /// priority instead would make a robot already in the gap stop for one
+    /// still approaching, which blocks the gap; priority acts through the
+    /// yield factor while the robots approach.
     fn queue_factor(&self, view: &AgentView<'_>, target: Target) -> f64 {
         let p = &self.params;
-        let Some(w) = target.gap else {
+        let Some(gap) = target.gap else {
             return 1.0;
         };
-        if p.queue_range <= 0.0 || (view.agent.pos - w).length() > p.queue_range {
+        if p.queue_range <= 0.0 || (view.agent.pos - gap.center).length() > p.queue_range {
             return 1.0;
         }
         let mut factor = 1.0_f64;
         for n in view.neighbours.iter().filter(|n| !n.arrived) {
-            if (n.pos - w).length() > p.queue_range + p.queue_spacing
-                || !self.queued_behind(view, w, n)
+            if (n.pos - gap.center).length() > p.queue_range + p.queue_spacing
+                || !Self::precedes(view.world, gap, Self::them(n), Self::me(view))
             {
                 continue;
             }
@@ -387,9 +398,7 @@ impl Faca {
         }
         factor
     }
-}
 
-impl Faca {
     /// Agent guard: limits this agent's own approach speed toward each
     /// close neighbour to half of what keeps their surface distance at least
     /// `agent_clearance` after one step (all of it for an arrived neighbour,
@@ -591,6 +600,6 @@ mod tests {
             phi_a: 0.5,
             ..Default::default()
         };
-        assert!(p.validate().unwrap_err().contains("phi_a"));
+        assert_eq!(p.validate().map_err(|e| e.field), Err("phi_a"));
     }
 }

@@ -65,15 +65,45 @@ impl FromStr for PlannerKind {
     }
 }
 
+/// A planner parameter that parses but cannot be used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    /// The field, e.g. `phi_a`.
+    pub field: &'static str,
+    /// Why, including the value.
+    pub message: String,
+}
+
+impl ParamError {
+    /// `field = value` is out of range because `why`.
+    pub fn new(field: &'static str, value: f64, why: &str) -> Self {
+        Self {
+            field,
+            message: format!("{value} {why}"),
+        }
+    }
+}
+
 /// Why a run could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     /// The scenario, or its `[planner.<name>]` table, is invalid.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    /// The planner parameters parse but are out of range.
-    #[error("{0}")]
-    Params(String),
+}
+
+/// Reads `[planner.<name>]` into `T` and builds the planner with `make`,
+/// turning an out-of-range parameter into an error located in the file.
+fn configure<T, P>(
+    scenario: &Scenario,
+    name: &str,
+    make: impl FnOnce(T) -> Result<P, ParamError>,
+) -> Result<P, ScenarioError>
+where
+    T: serde::de::DeserializeOwned + Default,
+{
+    let params: T = scenario.planner_params(name)?;
+    make(params).map_err(|e| scenario.planner_error(name, e.field, e.message))
 }
 
 /// Something to do with a ready simulation, whatever its planner type
@@ -96,13 +126,11 @@ pub fn with_simulation<V: SimVisitor>(
 ) -> Result<V::Output, SetupError> {
     match kind {
         PlannerKind::Faca => {
-            let params: FacaParams = scenario.planner_params(kind.name())?;
-            let planner = Faca::new(params).map_err(SetupError::Params)?;
+            let planner = configure(&scenario, kind.name(), Faca::new)?;
             Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
         }
         PlannerKind::Apf => {
-            let params: ApfParams = scenario.planner_params(kind.name())?;
-            let planner = Apf::new(params).map_err(SetupError::Params)?;
+            let planner = configure(&scenario, kind.name(), Apf::new)?;
             Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
         }
     }

@@ -62,7 +62,7 @@ fn trajectories(s: Scenario, rule: bool, seed: u64) -> (Vec<Vec<Vec2>>, RunResul
 }
 
 #[test]
-fn head_on_pair_passes_turning_the_same_way_round() {
+fn head_on_pair_passes_each_dodging_to_its_left() {
     let s = scenario(
         "head-on",
         vec![
@@ -73,28 +73,50 @@ fn head_on_pair_passes_turning_the_same_way_round() {
     let (paths, r) = trajectories(s, false, 0);
     assert!(r.metrics.success, "{:?}", r.metrics);
     assert_eq!(r.metrics.collisions, 0);
-    // Angular momentum of each agent about the pair's centre while they
-    // are close: the same sign for both, at every step (a roundabout).
-    let mut signs = Vec::new();
-    for k in 1..paths[0].len() {
-        let (a, b) = (paths[0][k], paths[1][k]);
-        if (a - b).length() > 6.0 {
-            continue;
-        }
-        let c = (a + b) / 2.0;
-        let la = (a - c).perp_dot(a - paths[0][k - 1]);
-        let lb = (b - c).perp_dot(b - paths[1][k - 1]);
-        signs.push((la.signum(), lb.signum()));
-    }
-    assert!(signs.len() > 5, "the agents never came close");
-    assert!(
-        signs.iter().all(|&(x, y)| x == y && x == signs[0].0),
-        "rotation senses differ: {signs:?}"
-    );
-    // Each dodged to its own left (xi turns clockwise): agent 0 went +y.
+    // xi turns the repulsion clockwise from the line between them: each
+    // robot dodges to its own left, agent 0 (heading +x) to +y.
     let max_y0 = paths[0].iter().map(|p| p.y).fold(f64::MIN, f64::max);
     let min_y1 = paths[1].iter().map(|p| p.y).fold(f64::MAX, f64::min);
     assert!(max_y0 > 0.5 && min_y1 < -0.5, "{max_y0} {min_y1}");
+    assert!(paths[0].iter().all(|p| p.y > -1e-9) && paths[1].iter().all(|p| p.y < 1e-9));
+}
+
+#[test]
+fn three_robots_meeting_at_unequal_angles_circulate_the_same_way() {
+    // Bearings 0, 100 and 230 degrees on a 20 m circle, bound for the
+    // antipodes: no symmetry forces a common sense of rotation.
+    let at = |deg: f64| {
+        let b = deg.to_radians();
+        [20.0 * b.cos(), 20.0 * b.sin()]
+    };
+    let s = scenario(
+        "three",
+        vec![
+            agent(0, at(0.0), at(180.0), Some(3.0)),
+            agent(1, at(100.0), at(280.0), Some(3.0)),
+            agent(2, at(230.0), at(50.0), Some(3.0)),
+        ],
+    );
+    let (paths, r) = trajectories(s, false, 0);
+    assert!(r.metrics.success, "{:?}", r.metrics);
+    // Angular momentum of each robot about the trio's centroid while they
+    // are all within 4 m of it.
+    let mut senses = Vec::new();
+    for k in 1..paths[0].len() {
+        let c = (paths[0][k] + paths[1][k] + paths[2][k]) / 3.0;
+        if paths.iter().any(|p| (p[k] - c).length() > 4.0) {
+            continue;
+        }
+        for p in &paths {
+            let l = (p[k] - c).perp_dot(p[k] - p[k - 1]);
+            if l.abs() > 1e-6 {
+                senses.push(l.signum());
+            }
+        }
+    }
+    assert!(senses.len() > 10, "the robots never met: {}", senses.len());
+    let clockwise = senses.iter().filter(|&&x| x < 0.0).count();
+    assert_eq!(clockwise, senses.len(), "not all clockwise: {senses:?}");
 }
 
 /// Largest distance from the straight start-goal line, per agent.
@@ -140,7 +162,9 @@ fn every_preset_succeeds_over_20_seeds_with_4_and_8_agents() {
         .into_iter()
         .flat_map(|p| [4, 8].map(move |n| (p, n)))
         .flat_map(|(p, n)| [true, false].map(move |rule| (p, n, rule)))
-        .flat_map(|(p, n, rule)| (0..20).map(move |seed| (p, n, rule, seed)))
+        // Without negotiation the seed only changes priorities nobody
+        // learns, so one seed stands for all.
+        .flat_map(|(p, n, rule)| (0..if rule { 20 } else { 1 }).map(move |seed| (p, n, rule, seed)))
         .collect();
     let failures: Vec<String> = cases
         .par_iter()
@@ -190,7 +214,7 @@ fn gap_is_crossed_through_the_gap_never_through_the_wall() {
 }
 
 /// Two robots on crossing paths meet at the centre at t = 15 s. They first
-/// negotiate at about t = 10.5 s; all priorities are drawn anew at t = 12 s.
+/// negotiate at about t = 11.5 s; all priorities are drawn anew at t = 12 s.
 fn crossing() -> Scenario {
     let mut s = scenario(
         "crossing",
@@ -246,23 +270,30 @@ fn after_a_priority_change_rule_negotiation_orders_arrivals_by_final_priority() 
 
 #[test]
 fn same_seed_gives_identical_json_whatever_the_thread_count() {
+    // 300 robots on a 60 m circle meet at the centre at t = 30 s: more
+    // robots than one planning chunk, and plenty of conflicts and dialogues.
+    let crowd = || {
+        let mut s = Preset::Circle.build(300);
+        for a in &mut s.agents {
+            a.start *= 60.0 / a.start.length();
+            a.goal = -a.start;
+        }
+        s.sim.time_limit = 40.0;
+        s
+    };
     let once = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("pool");
-        pool.install(|| {
-            // Enough agents for several planning chunks.
-            let mut s = Preset::Circle.build(600);
-            s.sim.time_limit = 20.0;
-            let r = run(s, true, 7);
-            serde_json::to_string(&r).expect("serialisable")
-        })
+        pool.install(|| run(crowd(), true, 7))
     };
     let a = once(1);
-    assert_eq!(a, once(2));
-    assert_eq!(a, once(1));
-    let gap = |seed| serde_json::to_string(&run(Preset::Gap.build(8), true, seed)).expect("json");
+    assert!(a.metrics.negotiations > 100, "{}", a.metrics.negotiations);
+    assert!(a.metrics.min_distance.is_some_and(|d| d < 1.0));
+    let json = |r: &RunResult| serde_json::to_string(r).expect("serialisable");
+    assert_eq!(json(&a), json(&once(2)));
+    let gap = |seed| json(&run(Preset::Gap.build(8), true, seed));
     assert_eq!(gap(3), gap(3));
     assert_ne!(gap(3), gap(4), "the seed matters");
 }
@@ -287,7 +318,7 @@ fn coincident_agents_and_an_agent_at_its_goal_give_no_nan() {
     }
     let r = sim.finish();
     assert_eq!(r.metrics.invalid_commands, 0);
-    assert_eq!(r.agents[2].arrival_time, Some(0.05), "starts at its goal");
+    assert_eq!(r.agents[2].arrival_time, Some(0.0), "starts at its goal");
     // serde_json would print NaN as null: check the numbers themselves.
     for a in &r.agents {
         assert!(a.end.is_finite() && a.path_length.is_finite(), "{a:?}");
