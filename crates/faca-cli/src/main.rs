@@ -67,6 +67,8 @@ enum PlannerArg {
     Faca,
     /// Classical artificial potential field (Khatib 1985).
     Apf,
+    /// Reactive inverse proportional navigation (George & Ghose 2009).
+    Ripna,
 }
 
 impl From<PlannerArg> for PlannerKind {
@@ -74,6 +76,7 @@ impl From<PlannerArg> for PlannerKind {
         match p {
             PlannerArg::Faca => PlannerKind::Faca,
             PlannerArg::Apf => PlannerKind::Apf,
+            PlannerArg::Ripna => PlannerKind::Ripna,
         }
     }
 }

@@ -25,8 +25,12 @@ pub struct ApfParams {
     pub sigma: f64,
     /// `eta_R` for obstacles and walls (m^3/s).
     pub eta_o: f64,
-    /// `sigma` for obstacles and walls (m).
+    /// `sigma` for circular obstacles (m).
     pub sigma_o: f64,
+    /// `sigma` for walls (m). It must stay below half the narrowest gap's
+    /// width, or the two edges of a gap push a robot back at its mouth (a
+    /// 0.5 m gap: below 0.25 m).
+    pub sigma_w: f64,
     /// Head for the gap centre first when the straight path crosses a wall
     /// (the same subgoals FACA uses). Without them classical APF stalls at
     /// the wall, the method's textbook local minimum.
@@ -46,6 +50,7 @@ impl Default for ApfParams {
             sigma: 2.0,
             eta_o: 1.0,
             sigma_o: 1.0,
+            sigma_w: 0.2,
             subgoals: true,
             min_distance: 0.01,
             yield_min: 0.2,
@@ -63,6 +68,7 @@ impl ApfParams {
             ("sigma", self.sigma, self.sigma > 0.0),
             ("eta_o", self.eta_o, self.eta_o >= 0.0),
             ("sigma_o", self.sigma_o, self.sigma_o > 0.0),
+            ("sigma_w", self.sigma_w, self.sigma_w > 0.0),
             ("min_distance", self.min_distance, self.min_distance > 0.0),
             (
                 "yield_min",
@@ -165,7 +171,7 @@ impl Planner for Apf {
             let Some(u) = unit(rel) else {
                 continue;
             };
-            f += u * self.repulsion(dist, p.eta_o, p.sigma_o);
+            f += u * self.repulsion(dist, p.eta_o, p.sigma_w);
         }
         let y = (1.0 / max_ratio).clamp(p.yield_min, 1.0);
         f.clamp_length_max(me.max_speed * y).into()

@@ -16,10 +16,12 @@ use faca_core::sim::Simulation;
 pub mod apf;
 pub mod faca;
 pub mod orca;
+pub mod ripna;
 
 pub use apf::{Apf, ApfParams};
 pub use faca::{Faca, FacaParams};
 pub use orca::{Orca, OrcaParams};
+pub use ripna::{Ripna, RipnaParams};
 
 /// The planners faca ships.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -28,17 +30,20 @@ pub enum PlannerKind {
     Faca,
     /// Classical APF (Khatib 1985).
     Apf,
+    /// Reactive inverse proportional navigation (George & Ghose 2009).
+    Ripna,
 }
 
 impl PlannerKind {
     /// Every planner, in the order tables list them.
-    pub const ALL: [PlannerKind; 2] = [PlannerKind::Faca, PlannerKind::Apf];
+    pub const ALL: [PlannerKind; 3] = [PlannerKind::Faca, PlannerKind::Apf, PlannerKind::Ripna];
 
     /// The planner's name, as on the command line and in `[planner.<name>]`.
     pub fn name(self) -> &'static str {
         match self {
             PlannerKind::Faca => "faca",
             PlannerKind::Apf => "apf",
+            PlannerKind::Ripna => "ripna",
         }
     }
 }
@@ -131,6 +136,10 @@ pub fn with_simulation<V: SimVisitor>(
         }
         PlannerKind::Apf => {
             let planner = configure(&scenario, kind.name(), Apf::new)?;
+            Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
+        }
+        PlannerKind::Ripna => {
+            let planner = configure(&scenario, kind.name(), Ripna::new)?;
             Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
         }
     }
