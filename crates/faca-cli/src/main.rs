@@ -67,6 +67,8 @@ enum PlannerArg {
     Faca,
     /// Classical artificial potential field (Khatib 1985).
     Apf,
+    /// Model predictive control (receding horizon, convex solver).
+    Mpc,
     /// Reactive inverse proportional navigation (George & Ghose 2009).
     Ripna,
 }
@@ -76,6 +78,7 @@ impl From<PlannerArg> for PlannerKind {
         match p {
             PlannerArg::Faca => PlannerKind::Faca,
             PlannerArg::Apf => PlannerKind::Apf,
+            PlannerArg::Mpc => PlannerKind::Mpc,
             PlannerArg::Ripna => PlannerKind::Ripna,
         }
     }

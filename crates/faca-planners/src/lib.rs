@@ -15,11 +15,13 @@ use faca_core::sim::Simulation;
 
 pub mod apf;
 pub mod faca;
+pub mod mpc;
 pub mod orca;
 pub mod ripna;
 
 pub use apf::{Apf, ApfParams};
 pub use faca::{Faca, FacaParams};
+pub use mpc::{Mpc, MpcParams};
 pub use orca::{Orca, OrcaParams};
 pub use ripna::{Ripna, RipnaParams};
 
@@ -30,19 +32,27 @@ pub enum PlannerKind {
     Faca,
     /// Classical APF (Khatib 1985).
     Apf,
+    /// Model predictive control with a convex solver (Clarabel).
+    Mpc,
     /// Reactive inverse proportional navigation (George & Ghose 2009).
     Ripna,
 }
 
 impl PlannerKind {
     /// Every planner, in the order tables list them.
-    pub const ALL: [PlannerKind; 3] = [PlannerKind::Faca, PlannerKind::Apf, PlannerKind::Ripna];
+    pub const ALL: [PlannerKind; 4] = [
+        PlannerKind::Faca,
+        PlannerKind::Apf,
+        PlannerKind::Mpc,
+        PlannerKind::Ripna,
+    ];
 
     /// The planner's name, as on the command line and in `[planner.<name>]`.
     pub fn name(self) -> &'static str {
         match self {
             PlannerKind::Faca => "faca",
             PlannerKind::Apf => "apf",
+            PlannerKind::Mpc => "mpc",
             PlannerKind::Ripna => "ripna",
         }
     }
@@ -136,6 +146,10 @@ pub fn with_simulation<V: SimVisitor>(
         }
         PlannerKind::Apf => {
             let planner = configure(&scenario, kind.name(), Apf::new)?;
+            Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
+        }
+        PlannerKind::Mpc => {
+            let planner = configure(&scenario, kind.name(), Mpc::new)?;
             Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
         }
         PlannerKind::Ripna => {
