@@ -259,9 +259,9 @@ impl Mpc {
         let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
         let mut q = vec![0.0; nz];
         for m in 0..h {
-            for n in m..h {
+            for (n, &later) in tail.iter().enumerate().take(h).skip(m) {
                 // tau^2 sum_{k > max(m, n)} w_k + effort + smoothness (D'D).
-                let mut v = tau * tau * tail[n];
+                let mut v = tau * tau * later;
                 if m == n {
                     v += p.w_effort + p.w_smooth * if m + 1 < h { 2.0 } else { 1.0 };
                 } else if n == m + 1 {
