@@ -71,6 +71,8 @@ enum PlannerArg {
     Mpc,
     /// Reactive inverse proportional navigation (George & Ghose 2009).
     Ripna,
+    /// Optimal reciprocal collision avoidance (van den Berg et al. 2011).
+    Orca,
 }
 
 impl From<PlannerArg> for PlannerKind {
@@ -80,6 +82,7 @@ impl From<PlannerArg> for PlannerKind {
             PlannerArg::Apf => PlannerKind::Apf,
             PlannerArg::Mpc => PlannerKind::Mpc,
             PlannerArg::Ripna => PlannerKind::Ripna,
+            PlannerArg::Orca => PlannerKind::Orca,
         }
     }
 }

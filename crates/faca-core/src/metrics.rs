@@ -168,7 +168,9 @@ impl Recorder {
                 self.min_dist[i] = self.min_dist[i].min(surface);
                 self.min_dist[j] = self.min_dist[j].min(surface);
                 let thr = (radii[i] + radii[j]).max(self.collision_distance);
-                if closest < thr && self.collisions.insert(ordered(ids[i], ids[j])) {
+                // A nanometre of slack: two robots that graze at exactly
+                // their combined radius (ORCA does) have not collided.
+                if closest < thr - 1e-9 && self.collisions.insert(ordered(ids[i], ids[j])) {
                     let at =
                         (from[i] + (to[i] - from[i]) * s + from[j] + (to[j] - from[j]) * s) / 2.0;
                     self.events.push(SafetyEvent {

@@ -36,15 +36,18 @@ pub enum PlannerKind {
     Mpc,
     /// Reactive inverse proportional navigation (George & Ghose 2009).
     Ripna,
+    /// Optimal reciprocal collision avoidance (van den Berg et al. 2011).
+    Orca,
 }
 
 impl PlannerKind {
     /// Every planner, in the order tables list them.
-    pub const ALL: [PlannerKind; 4] = [
+    pub const ALL: [PlannerKind; 5] = [
         PlannerKind::Faca,
         PlannerKind::Apf,
         PlannerKind::Mpc,
         PlannerKind::Ripna,
+        PlannerKind::Orca,
     ];
 
     /// The planner's name, as on the command line and in `[planner.<name>]`.
@@ -54,6 +57,7 @@ impl PlannerKind {
             PlannerKind::Apf => "apf",
             PlannerKind::Mpc => "mpc",
             PlannerKind::Ripna => "ripna",
+            PlannerKind::Orca => "orca",
         }
     }
 }
@@ -154,6 +158,10 @@ pub fn with_simulation<V: SimVisitor>(
         }
         PlannerKind::Ripna => {
             let planner = configure(&scenario, kind.name(), Ripna::new)?;
+            Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
+        }
+        PlannerKind::Orca => {
+            let planner = configure(&scenario, kind.name(), Orca::new)?;
             Ok(visitor.visit(Simulation::new(scenario, planner, negotiator, seed)?))
         }
     }
