@@ -86,6 +86,9 @@ pub struct MpcParams {
     /// penalty): hard ones make crowded programs infeasible; with a large
     /// penalty the solution keeps every keep-out whenever that is possible.
     pub w_slack: f64,
+    /// The same for obstacles and walls, which do not move and share no
+    /// responsibility: violating them is far dearer.
+    pub w_slack_static: f64,
     /// Clarabel's iteration limit per solve.
     pub max_iterations: u32,
     /// Clarabel's gap and feasibility tolerances.
@@ -108,6 +111,7 @@ impl Default for MpcParams {
             priority_margin_gain: 0.5,
             ratio_cap: 5.0,
             w_slack: 1.0e4,
+            w_slack_static: 1.0e5,
             max_iterations: 100,
             tolerance: 1e-6,
         }
@@ -152,6 +156,11 @@ impl MpcParams {
             ),
             ("w_slack", self.w_slack, self.w_slack > 0.0),
             (
+                "w_slack_static",
+                self.w_slack_static,
+                self.w_slack_static > 0.0,
+            ),
+            (
                 "tolerance",
                 self.tolerance,
                 self.tolerance > 0.0 && self.tolerance < 1.0,
@@ -180,6 +189,8 @@ pub struct HalfPlane {
     pub distance: f64,
     /// The object it keeps out of; half-planes of one object share a slack.
     pub object: usize,
+    /// Penalty per metre of violation, for the object's slack.
+    pub weight: f64,
 }
 
 /// One robot's program for one step.
@@ -282,8 +293,8 @@ impl Mpc {
                 }
             }
         }
-        for o in 0..objects {
-            q[2 * h + o] = p.w_slack;
+        for hp in &problem.constraints {
+            q[2 * h + hp.object] = hp.weight;
         }
         let pm = CscMatrix::new_from_triplets(nz, nz, pi, pj, pv);
 
@@ -421,6 +432,7 @@ impl Mpc {
                     point: pj,
                     distance: d,
                     object,
+                    weight: p.w_slack,
                 });
             }
             object += 1;
@@ -441,6 +453,7 @@ impl Mpc {
                     point: o.center,
                     distance: o.radius + me.radius + p.margin_static,
                     object,
+                    weight: p.w_slack_static,
                 });
             }
             object += 1;
@@ -465,6 +478,7 @@ impl Mpc {
                     point: q,
                     distance: me.radius + p.margin_static,
                     object,
+                    weight: p.w_slack_static,
                 });
             }
             object += 1;
@@ -594,6 +608,7 @@ mod tests {
                 point: Vec2::new(0.1, 0.0),
                 distance: 0.0,
                 object: 0,
+                weight: 1.0e4,
             }],
         };
         let z = mpc.solve(&mpc.build(&problem)).expect("solves");
@@ -635,6 +650,7 @@ mod tests {
                 point: Vec2::ZERO,
                 distance: 10.0,
                 object: 0,
+                weight: 1.0e4,
             }],
         };
         let z = mpc
