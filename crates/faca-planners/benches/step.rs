@@ -12,16 +12,21 @@
 
 use divan::{Bencher, counter::ItemsCount};
 use faca_core::negotiation::Negotiator;
+use faca_core::planner::Planner;
 use faca_core::presets::Preset;
 use faca_core::sim::Simulation;
 use faca_negotiation::{NoNegotiation, RuleNegotiator};
-use faca_planners::Faca;
+use faca_planners::{Apf, Faca, Mpc, Orca, Ripna};
 
 fn main() {
     divan::main();
 }
 
 fn sim(n: usize, crowded: bool, rule: bool) -> Simulation<Faca> {
+    sim_with(Faca::default(), n, crowded, rule)
+}
+
+fn sim_with<P: Planner>(planner: P, n: usize, crowded: bool, rule: bool) -> Simulation<P> {
     let mut s = Preset::Circle.build(n);
     let shrink = if crowded { 0.2 } else { 1.0 };
     for a in &mut s.agents {
@@ -33,7 +38,7 @@ fn sim(n: usize, crowded: bool, rule: bool) -> Simulation<Faca> {
     } else {
         Box::new(NoNegotiation)
     };
-    let mut sim = Simulation::new(s, Faca::default(), neg, 0).expect("valid preset");
+    let mut sim = Simulation::new(s, planner, neg, 0).expect("valid preset");
     for _ in 0..20 {
         sim.step();
     }
@@ -65,4 +70,43 @@ fn crowded_rule(bencher: Bencher, n: usize) {
 #[divan::bench(args = [100, 1_000, 10_000], sample_count = 20, sample_size = 1)]
 fn crowded_none(bencher: Bencher, n: usize) {
     bench(bencher, n, true, false);
+}
+
+/// Every planner on the crowded circle without negotiation: the cost of
+/// the planner itself per agent-step (MPC only at 100: a convex solve per
+/// agent and step).
+mod planners {
+    use super::*;
+
+    fn each<P: Planner + Clone + 'static>(bencher: Bencher, planner: P, n: usize) {
+        bencher
+            .counter(ItemsCount::new(n))
+            .with_inputs(|| sim_with(planner.clone(), n, true, false))
+            .bench_local_refs(|s| s.step());
+    }
+
+    #[divan::bench(args = [100, 1_000, 10_000], sample_count = 20, sample_size = 1)]
+    fn faca(bencher: Bencher, n: usize) {
+        each(bencher, Faca::default(), n);
+    }
+
+    #[divan::bench(args = [100, 1_000, 10_000], sample_count = 20, sample_size = 1)]
+    fn apf(bencher: Bencher, n: usize) {
+        each(bencher, Apf::default(), n);
+    }
+
+    #[divan::bench(args = [100, 1_000, 10_000], sample_count = 20, sample_size = 1)]
+    fn ripna(bencher: Bencher, n: usize) {
+        each(bencher, Ripna::default(), n);
+    }
+
+    #[divan::bench(args = [100, 1_000, 10_000], sample_count = 20, sample_size = 1)]
+    fn orca(bencher: Bencher, n: usize) {
+        each(bencher, Orca::default(), n);
+    }
+
+    #[divan::bench(args = [100], sample_count = 10, sample_size = 1)]
+    fn mpc(bencher: Bencher, n: usize) {
+        each(bencher, Mpc::default(), n);
+    }
 }
