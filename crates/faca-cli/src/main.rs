@@ -36,6 +36,51 @@ enum Command {
     Run(RunArgs),
     /// Print a preset as a scenario file (TOML), to edit or to keep.
     Scenario(ScenarioArgs),
+    /// Run an experiment file (cells x seeds, in parallel) and write runs.csv,
+    /// summary.csv, summary.json and report.md; or merge shard outputs.
+    Experiment(ExperimentArgs),
+}
+
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct ExperimentArgs {
+    #[command(subcommand)]
+    action: Option<ExperimentAction>,
+    /// The experiment file (TOML), e.g. experiments/paper.toml.
+    #[arg(value_name = "FILE")]
+    file: Option<PathBuf>,
+    /// Parallel runs [default: all cores]; the results do not depend on it.
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// Output folder [default: results/<experiment name>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Seeds per cell, instead of the file's.
+    #[arg(long, value_name = "N")]
+    seeds: Option<u64>,
+    /// Run only the K-th of N deterministic slices (for several machines);
+    /// merge the folders afterwards with `faca experiment merge`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// Keep the runs already finished in the output folder and run the rest.
+    #[arg(long)]
+    resume: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum ExperimentAction {
+    /// Merge shard output folders into one set of outputs.
+    Merge {
+        /// Shard output folders.
+        #[arg(value_name = "DIR", required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the merged outputs.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -160,6 +205,7 @@ fn main() -> ExitCode {
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run(args),
+        Command::Experiment(args) => experiment(args),
         Command::Scenario(args) => {
             let s = Preset::from(args.preset)
                 .try_build(args.agents)
@@ -232,6 +278,67 @@ fn run(args: RunArgs) -> Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => other.context("cannot write to stdout"),
     }
+}
+
+fn experiment(args: ExperimentArgs) -> Result<()> {
+    let started = Instant::now();
+    let (records, out) = match args.action {
+        Some(ExperimentAction::Merge { dirs, out }) => {
+            (faca_experiment::merge(&dirs, &out, None)?, out)
+        }
+        None => {
+            let Some(file) = args.file else {
+                bail!("give an experiment file (e.g. experiments/paper.toml) or `merge DIR...`");
+            };
+            let spec = faca_experiment::ExperimentSpec::from_file(&file)?;
+            let shard = match &args.shard {
+                None => None,
+                Some(s) => {
+                    let (k, n) = s
+                        .split_once('/')
+                        .and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)))
+                        .with_context(|| format!("--shard {s}: expected K/N, e.g. 2/8"))?;
+                    Some((k, n))
+                }
+            };
+            if args.jobs == Some(0) {
+                bail!("--jobs 0: need at least one worker");
+            }
+            let out = args
+                .out
+                .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+            let base = file.parent().map(PathBuf::from).unwrap_or_default();
+            let opts = faca_experiment::Options {
+                jobs: args.jobs,
+                seeds: args.seeds,
+                shard,
+                resume: args.resume,
+                out: out.clone(),
+                progress: !args.quiet,
+            };
+            (faca_experiment::run(&spec, &base, &opts)?, out)
+        }
+    };
+    let wall = started.elapsed().as_secs_f64();
+    let mut statuses = std::collections::BTreeMap::new();
+    for r in &records {
+        *statuses.entry(r.status.as_str()).or_insert(0) += 1;
+    }
+    println!(
+        "{} runs in {wall:.1} s ({:.1} runs/s): {}",
+        records.len(),
+        records.len() as f64 / wall.max(1e-9),
+        statuses
+            .iter()
+            .map(|(k, v)| format!("{v} {k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "wrote {}/{{runs.csv, summary.csv, summary.json, report.md}}",
+        out.display()
+    );
+    Ok(())
 }
 
 /// Steps the simulation to its end, streaming the trace if asked.
