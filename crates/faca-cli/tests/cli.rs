@@ -299,3 +299,57 @@ fn bad_flags_are_refused_without_panic() {
         assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
     }
 }
+
+#[test]
+fn experiment_command_writes_its_outputs_and_refuses_bad_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("tiny.toml");
+    std::fs::write(
+        &file,
+        "name = \"tiny\"\nseeds = 2\n[[grid]]\nscenarios = [\"free\"]\nagents = [2]\nplanners = [\"faca\", \"orca\"]\n",
+    )
+    .expect("write");
+    let out = dir.path().join("out");
+    let o = faca(&[
+        "experiment",
+        file.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+        "--jobs",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("4 runs in"), "{}", stdout(&o));
+    for f in [
+        "runs.csv",
+        "summary.csv",
+        "summary.json",
+        "report.md",
+        "runs.jsonl",
+        "experiment.toml",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    std::fs::write(
+        &file,
+        "name = \"tiny\"\nseeds = 2\n[[grid]]\nscenarios = [\"free\"]\nplaners = [\"faca\"]\n",
+    )
+    .expect("write");
+    let o = faca(&["experiment", file.to_str().expect("utf-8")]);
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("tiny.toml:5") && err.contains("planers"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let o = faca(&[
+        "experiment",
+        "merge",
+        "--out",
+        out.to_str().expect("utf-8"),
+        "/no/such/dir",
+    ]);
+    assert!(!o.status.success() && !stderr(&o).contains("panicked"));
+}
