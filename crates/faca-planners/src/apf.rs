@@ -76,11 +76,7 @@ impl ApfParams {
                 (0.0..=1.0).contains(&self.yield_min),
             ),
         ];
-        for (name, v, ok) in checks {
-            if !v.is_finite() || !ok {
-                return Err(ParamError::new(name, v, "is out of range"));
-            }
-        }
+        crate::check_ranges(&checks)?;
         Ok(())
     }
 }

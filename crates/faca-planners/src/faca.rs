@@ -136,11 +136,7 @@ impl FacaParams {
                 self.queue_spacing > self.queue_stop,
             ),
         ];
-        for (name, v, ok) in checks {
-            if !v.is_finite() || !ok {
-                return Err(ParamError::new(name, v, "is out of range"));
-            }
-        }
+        crate::check_ranges(&checks)?;
         if let Some(r) = self.max_turn_rate
             && !(r.is_finite() && r > 0.0)
         {

@@ -103,6 +103,15 @@ impl ParamError {
     }
 }
 
+/// Checks `(field, value, in_range)` triples: the first value that is not
+/// finite or not in range is an error naming its field.
+pub fn check_ranges(checks: &[(&'static str, f64, bool)]) -> Result<(), ParamError> {
+    match checks.iter().find(|(_, v, ok)| !v.is_finite() || !ok) {
+        Some(&(name, v, _)) => Err(ParamError::new(name, v, "is out of range")),
+        None => Ok(()),
+    }
+}
+
 /// Why a run could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {

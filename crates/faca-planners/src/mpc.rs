@@ -166,11 +166,7 @@ impl MpcParams {
                 self.tolerance > 0.0 && self.tolerance < 1.0,
             ),
         ];
-        for (name, v, ok) in checks {
-            if !v.is_finite() || !ok {
-                return Err(ParamError::new(name, v, "is out of range"));
-            }
-        }
+        crate::check_ranges(&checks)?;
         Ok(())
     }
 }

@@ -217,11 +217,7 @@ impl OrcaParams {
             ),
             ("margin", self.margin, self.margin >= 0.0),
         ];
-        for (name, v, ok) in checks {
-            if !v.is_finite() || !ok {
-                return Err(ParamError::new(name, v, "is out of range"));
-            }
-        }
+        crate::check_ranges(&checks)?;
         if self.circle_sides < 3 {
             return Err(ParamError::new(
                 "circle_sides",

@@ -93,11 +93,7 @@ impl RipnaParams {
             ("slow_radius", self.slow_radius, self.slow_radius >= 0.0),
             ("clearance", self.clearance, true),
         ];
-        for (name, v, ok) in checks {
-            if !v.is_finite() || !ok {
-                return Err(ParamError::new(name, v, "is out of range"));
-            }
-        }
+        crate::check_ranges(&checks)?;
         Ok(())
     }
 }
