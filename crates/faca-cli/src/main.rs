@@ -36,9 +36,39 @@ enum Command {
     Run(RunArgs),
     /// Print a preset as a scenario file (TOML), to edit or to keep.
     Scenario(ScenarioArgs),
+    /// Run several planners on the same scenario and draw them side by side.
+    Compare(CompareArgs),
     /// Run an experiment file (cells x seeds, in parallel) and write runs.csv,
     /// summary.csv, summary.json and report.md; or merge shard outputs.
     Experiment(ExperimentArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CompareArgs {
+    /// Scenario file (TOML). Without it, a preset is run.
+    #[arg(value_name = "SCENARIO.toml", conflicts_with = "preset")]
+    scenario: Option<PathBuf>,
+    /// Planners, comma-separated, one panel each.
+    #[arg(long, value_delimiter = ',', default_value = "faca,apf,mpc")]
+    planners: Vec<PlannerArg>,
+    /// Built-in scenario when no file is given [default: gap].
+    #[arg(long, value_enum)]
+    preset: Option<PresetArg>,
+    /// Number of agents of the preset [default: 8].
+    #[arg(long, value_name = "N", conflicts_with = "scenario")]
+    agents: Option<usize>,
+    /// Seed.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Negotiation backend.
+    #[arg(long, value_enum, default_value = "rule")]
+    negotiator: NegotiatorArg,
+    /// Override a scenario value (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Where to draw the panels (PNG or SVG).
+    #[arg(long, value_name = "OUT.png")]
+    plot: PathBuf,
 }
 
 #[derive(Debug, clap::Args)]
@@ -168,6 +198,15 @@ struct RunArgs {
     /// Write every step as CSV: t,agent,x,y,vx,vy.
     #[arg(long, value_name = "OUT.csv")]
     trace: Option<PathBuf>,
+    /// Draw the trajectories (PNG or SVG, by extension).
+    #[arg(long, value_name = "OUT.png")]
+    plot: Option<PathBuf>,
+    /// Write an animated replay (GIF).
+    #[arg(long, value_name = "OUT.gif")]
+    gif: Option<PathBuf>,
+    /// Write a self-contained interactive viewer (HTML, no network needed).
+    #[arg(long, value_name = "OUT.html")]
+    html: Option<PathBuf>,
     /// Worker threads for planning (results do not depend on it)
     /// [default: all cores].
     #[arg(long, value_name = "T")]
@@ -206,6 +245,7 @@ fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run(args),
         Command::Experiment(args) => experiment(args),
+        Command::Compare(args) => compare(args),
         Command::Scenario(args) => {
             let s = Preset::from(args.preset)
                 .try_build(args.agents)
@@ -217,18 +257,27 @@ fn dispatch(cli: Cli) -> Result<()> {
 }
 
 fn load_scenario(args: &RunArgs) -> Result<Scenario> {
-    let base = match &args.scenario {
+    scenario_from(&args.scenario, args.preset, args.agents, &args.overrides)
+}
+
+fn scenario_from(
+    file: &Option<PathBuf>,
+    preset: Option<PresetArg>,
+    agents: Option<usize>,
+    overrides: &[String],
+) -> Result<Scenario> {
+    let base = match file {
         Some(path) => Scenario::from_file(path)?,
         None => {
-            let preset = Preset::from(args.preset.unwrap_or(PresetArg::Gap));
+            let preset = Preset::from(preset.unwrap_or(PresetArg::Gap));
             let s = preset
-                .try_build(args.agents.unwrap_or(8))
+                .try_build(agents.unwrap_or(8))
                 .map_err(anyhow::Error::msg)?;
             s.validate()?;
             s
         }
     };
-    Ok(base.with_overrides(&args.overrides)?)
+    Ok(base.with_overrides(overrides)?)
 }
 
 fn run(args: RunArgs) -> Result<()> {
@@ -242,25 +291,24 @@ fn run(args: RunArgs) -> Result<()> {
             .context("cannot start the thread pool")?;
     }
     let scenario = load_scenario(&args)?;
-    let negotiator = match args.negotiator {
-        NegotiatorArg::None => faca_negotiation::by_name("none"),
-        NegotiatorArg::Rule => faca_negotiation::by_name("rule"),
-    }
-    .context("negotiator not built in")?;
+    let negotiator = negotiator_of(args.negotiator)?;
     let mut trace = match &args.trace {
         Some(p) => Some(BufWriter::new(
             File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
         )),
         None => None,
     };
+    let pictures = args.plot.is_some() || args.gif.is_some() || args.html.is_some();
+    let every = record_every(&scenario);
     let started = Instant::now();
-    let result = with_simulation(
+    let (result, traj) = with_simulation(
         args.planner.into(),
         scenario,
         negotiator,
         args.seed,
         Drive {
             trace: trace.as_mut(),
+            record: pictures.then(|| faca_viz::Trajectory::recorder(every)),
         },
     )??;
     let wall = started.elapsed().as_secs_f64();
@@ -271,6 +319,18 @@ fn run(args: RunArgs) -> Result<()> {
         let text = serde_json::to_string_pretty(&result).context("cannot serialise the run")?;
         std::fs::write(path, text + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    // Pictures last: a picture that cannot be written loses no other output.
+    if let Some(traj) = &traj {
+        if let Some(p) = &args.plot {
+            faca_viz::plot(&result, traj, p, &faca_viz::PlotOptions::default())?;
+        }
+        if let Some(p) = &args.gif {
+            faca_viz::gif(&result, traj, p, &faca_viz::GifOptions::default())?;
+        }
+        if let Some(p) = &args.html {
+            faca_viz::html(&result, traj, p)?;
+        }
     }
     let mut out = std::io::stdout().lock();
     match summary::print(&mut out, &result, wall, args.quiet) {
@@ -341,18 +401,21 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-/// Steps the simulation to its end, streaming the trace if asked.
+/// Steps the simulation to its end, streaming the trace and recording the
+/// trajectory for pictures if asked.
 struct Drive<'a> {
     trace: Option<&'a mut BufWriter<File>>,
+    record: Option<faca_viz::TrajectoryRecorder>,
 }
 
 impl SimVisitor for Drive<'_> {
-    type Output = Result<RunResult>;
+    type Output = Result<(RunResult, Option<faca_viz::Trajectory>)>;
 
-    fn visit<P: Planner>(self, mut sim: Simulation<P>) -> Result<RunResult> {
-        let Some(out) = self.trace else {
-            return Ok(sim.run());
-        };
+    fn visit<P: Planner>(self, mut sim: Simulation<P>) -> Self::Output {
+        let Drive {
+            mut trace,
+            mut record,
+        } = self;
         let rows = |sim: &Simulation<P>, out: &mut BufWriter<File>| -> std::io::Result<()> {
             // Rounded to the nanosecond so that 3 * 0.05 prints as 0.15.
             let t = (sim.time() * 1e9).round() / 1e9;
@@ -365,12 +428,76 @@ impl SimVisitor for Drive<'_> {
             }
             Ok(())
         };
-        writeln!(out, "t,agent,x,y,vx,vy").context("cannot write the trace")?;
-        rows(&sim, out).context("cannot write the trace")?;
-        while !sim.is_done() {
-            sim.step();
+        if let Some(out) = trace.as_deref_mut() {
+            writeln!(out, "t,agent,x,y,vx,vy").context("cannot write the trace")?;
             rows(&sim, out).context("cannot write the trace")?;
         }
-        Ok(sim.finish())
+        if let Some(rec) = record.as_mut() {
+            rec.push(sim.time(), sim.agents());
+        }
+        while !sim.is_done() {
+            sim.step();
+            if let Some(out) = trace.as_deref_mut() {
+                rows(&sim, out).context("cannot write the trace")?;
+            }
+            if let Some(rec) = record.as_mut() {
+                rec.push(sim.time(), sim.agents());
+            }
+        }
+        Ok((
+            sim.finish(),
+            record.map(faca_viz::TrajectoryRecorder::finish),
+        ))
     }
+}
+
+/// Keep every k-th step for pictures, so that a run has at most about
+/// 3,000 frames whatever its length.
+fn record_every(s: &Scenario) -> usize {
+    ((s.sim.time_limit / s.sim.dt) / 3000.0).ceil().max(1.0) as usize
+}
+
+fn negotiator_of(n: NegotiatorArg) -> Result<Box<dyn faca_core::negotiation::Negotiator>> {
+    match n {
+        NegotiatorArg::None => faca_negotiation::by_name("none"),
+        NegotiatorArg::Rule => faca_negotiation::by_name("rule"),
+    }
+    .context("negotiator not built in")
+}
+
+fn compare(args: CompareArgs) -> Result<()> {
+    if args.planners.is_empty() {
+        bail!("--planners: name at least one planner");
+    }
+    let scenario = scenario_from(&args.scenario, args.preset, args.agents, &args.overrides)?;
+    let every = record_every(&scenario);
+    let mut runs = Vec::new();
+    for p in &args.planners {
+        let (run, traj) = with_simulation(
+            (*p).into(),
+            scenario.clone(),
+            negotiator_of(args.negotiator)?,
+            args.seed,
+            Drive {
+                trace: None,
+                record: Some(faca_viz::Trajectory::recorder(every)),
+            },
+        )??;
+        let m = &run.metrics;
+        println!(
+            "{:<6} success {} ({}/{} arrived), ttg_mean {}, mmd {}",
+            run.planner,
+            m.success,
+            m.arrived,
+            m.agents,
+            m.ttg_mean.map_or("-".into(), |v| format!("{v:.2} s")),
+            m.mmd.map_or("-".into(), |v| format!("{v:.3} m"))
+        );
+        runs.push((run, traj.context("trajectory was recorded")?));
+    }
+    let panels: Vec<(&RunResult, &faca_viz::Trajectory)> =
+        runs.iter().map(|(r, t)| (r, t)).collect();
+    faca_viz::compare(&panels, &args.plot, &faca_viz::PlotOptions::default())?;
+    println!("wrote {}", args.plot.display());
+    Ok(())
 }

@@ -353,3 +353,55 @@ fn experiment_command_writes_its_outputs_and_refuses_bad_files() {
     ]);
     assert!(!o.status.success() && !stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn pictures_of_a_run_and_a_comparison_are_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = |f: &str| dir.path().join(f).to_str().expect("utf-8").to_string();
+    let o = faca(&[
+        "run",
+        "--preset",
+        "gap",
+        "--agents",
+        "4",
+        "--plot",
+        &p("run.png"),
+        "--gif",
+        &p("run.gif"),
+        "--html",
+        &p("run.html"),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(p("run.png")).expect("png");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&std::fs::read(p("run.gif")).expect("gif")[..6], b"GIF89a");
+    let html = std::fs::read_to_string(p("run.html")).expect("html");
+    assert!(html.contains("<canvas") && !html.contains("http://") && !html.contains("https://"));
+    let o = faca(&[
+        "compare",
+        "--planners",
+        "faca,orca",
+        "--preset",
+        "free",
+        "--agents",
+        "4",
+        "--plot",
+        &p("cmp.svg"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::read_to_string(p("cmp.svg"))
+            .expect("svg")
+            .starts_with("<svg")
+            || std::fs::read_to_string(p("cmp.svg"))
+                .expect("svg")
+                .starts_with("<?xml")
+    );
+    let o = faca(&["run", "--plot", &p("run.bmp"), "-q"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains(".png or .svg"),
+        "{}",
+        stderr(&o)
+    );
+}

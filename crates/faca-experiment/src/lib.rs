@@ -389,7 +389,8 @@ pub fn merge(
     Ok(records)
 }
 
-/// Writes runs.csv, summary.csv, summary.json and report.md.
+/// Writes runs.csv, summary.csv, summary.json, report.md and the bar charts
+/// (charts/ttg.png, mmd.png, fr.png).
 pub fn write_outputs(
     spec: &ExperimentSpec,
     base_dir: &Path,
@@ -409,7 +410,20 @@ pub fn write_outputs(
         Some(p) => Some(paper::PaperNumbers::from_file(&base_dir.join(p))?),
         None => None,
     };
-    let md = report::markdown(spec, &cells, records, paper.as_ref());
+    let charts = report::charts(&cells, &out.join("charts"))?;
+    let mut md = report::markdown(spec, &cells, records, paper.as_ref());
+    if !charts.is_empty() {
+        md.push_str(
+            "## Charts\n\nMeans with 95% confidence intervals, per planner and scenario.\n\n",
+        );
+        for c in &charts {
+            let name = c
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            md.push_str(&format!("![{name}](charts/{name})\n"));
+        }
+    }
     let report_md = out.join("report.md");
     std::fs::write(&report_md, md).map_err(io(&report_md))?;
     Ok(())

@@ -327,3 +327,42 @@ fn verdict(spec: &ExperimentSpec, cells: &[CellSummary], claim: &Claim) -> Strin
     }
     v
 }
+
+/// Bar charts of TTG, MMD and FR per planner and scenario, with 95%
+/// confidence intervals, into `dir`; the files written.
+pub fn charts(
+    cells: &[CellSummary],
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>, ExperimentError> {
+    let stat = |c: &CellSummary, m: &str| {
+        let s = c.metrics.get(m);
+        faca_viz::MetricStat {
+            mean: s.map(|s| s.mean),
+            ci95: s.map(|s| s.ci95),
+        }
+    };
+    let stats: Vec<faca_viz::CellStats> = cells
+        .iter()
+        .map(|c| {
+            let negotiation = if c.key.negotiator == "none" {
+                " w/o neg."
+            } else {
+                ""
+            };
+            let overrides = if c.key.overrides.is_empty() {
+                String::new()
+            } else {
+                format!(" [{}]", c.key.overrides)
+            };
+            faca_viz::CellStats {
+                label: format!("{}, {} agents", c.key.scenario, c.key.agents),
+                planner: format!("{}{negotiation}{overrides}", c.key.planner),
+                scenario: c.key.scenario.clone(),
+                ttg: stat(c, "ttg_mean"),
+                mmd: stat(c, "mmd"),
+                fr: stat(c, "flow_rate"),
+            }
+        })
+        .collect();
+    faca_viz::bar_charts(&stats, dir).map_err(|e| ExperimentError::Other(e.to_string()))
+}
