@@ -22,7 +22,7 @@ mod summary;
 /// the FACA planner, negotiation of right of way, a deterministic simulator
 /// and the paper's metrics.
 #[derive(Debug, Parser)]
-#[command(name = "faca", version, about, long_about = None)]
+#[command(name = "faca", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
