@@ -344,7 +344,7 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     let started = Instant::now();
     let (records, out) = match args.action {
         Some(ExperimentAction::Merge { dirs, out }) => {
-            (faca_experiment::merge(&dirs, &out, None)?, out)
+            (faca_experiment::merge(&dirs, &out)?, out)
         }
         None => {
             let Some(file) = args.file else {

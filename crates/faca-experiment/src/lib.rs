@@ -126,8 +126,9 @@ pub enum ExperimentError {
     /// The experiment file is invalid.
     #[error(transparent)]
     Spec(#[from] SpecError),
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    /// A file could not be read or written (the cause follows in the
+    /// error chain).
+    #[error("{path}")]
     Io {
         /// The file.
         path: String,
@@ -260,6 +261,17 @@ pub fn run(
         all.retain(|r| r.index % n == k - 1);
     }
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    // The paper's numbers travel with the outputs, so that `merge` of
+    // shard folders (anywhere) can rebuild the report.
+    if let Some(p) = spec.paper.clone() {
+        let from = base_dir.join(&p);
+        let name = Path::new(&p)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "paper-numbers.toml".into());
+        std::fs::copy(&from, opts.out.join(&name)).map_err(io(&from))?;
+        spec.paper = Some(name);
+    }
     let spec_path = opts.out.join("experiment.toml");
     let spec_text = toml::to_string(&spec).map_err(|e| ExperimentError::Other(e.to_string()))?;
     let partial = opts.out.join("runs.jsonl");
@@ -328,16 +340,12 @@ pub fn run(
         done.insert(r.index, r);
     }
     let records: Vec<RunRecord> = done.into_values().collect();
-    write_outputs(&spec, base_dir, &records, &opts.out)?;
+    write_outputs(&spec, &opts.out, &records, &opts.out)?;
     Ok(records)
 }
 
 /// Merges shard folders into `out`: the same files one run would write.
-pub fn merge(
-    dirs: &[PathBuf],
-    out: &Path,
-    base_dir: Option<&Path>,
-) -> Result<Vec<RunRecord>, ExperimentError> {
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<RunRecord>, ExperimentError> {
     let Some(first) = dirs.first() else {
         return Err(ExperimentError::Other(
             "merge needs at least one folder".into(),
@@ -385,15 +393,21 @@ pub fn merge(
             "warning: {missing} runs are in none of the shards; the summary covers the others"
         );
     }
-    write_outputs(&spec, base_dir.unwrap_or(first), &records, out)?;
+    if let Some(p) = &spec.paper
+        && out != first.as_path()
+    {
+        std::fs::copy(first.join(p), out.join(p)).map_err(io(&first.join(p)))?;
+    }
+    write_outputs(&spec, out, &records, out)?;
     Ok(records)
 }
 
 /// Writes runs.csv, summary.csv, summary.json, report.md and the bar charts
-/// (charts/ttg.png, mmd.png, fr.png).
+/// (charts/ttg.png, mmd.png, fr.png). The paper's numbers, if any, are read
+/// from `paper_dir`.
 pub fn write_outputs(
     spec: &ExperimentSpec,
-    base_dir: &Path,
+    paper_dir: &Path,
     records: &[RunRecord],
     out: &Path,
 ) -> Result<(), ExperimentError> {
@@ -407,7 +421,7 @@ pub fn write_outputs(
         serde_json::to_string_pretty(&cells).map_err(|e| ExperimentError::Other(e.to_string()))?;
     std::fs::write(&summary_json, text + "\n").map_err(io(&summary_json))?;
     let paper = match &spec.paper {
-        Some(p) => Some(paper::PaperNumbers::from_file(&base_dir.join(p))?),
+        Some(p) => Some(paper::PaperNumbers::from_file(&paper_dir.join(p))?),
         None => None,
     };
     let charts = report::charts(&cells, &out.join("charts"))?;

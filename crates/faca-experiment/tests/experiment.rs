@@ -122,7 +122,7 @@ fn job_count_and_sharding_do_not_change_the_results() {
         })
         .collect();
     let merged = tempfile::tempdir().expect("tempdir");
-    merge(&shards, merged.path(), Some(Path::new("."))).expect("merge");
+    merge(&shards, merged.path()).expect("merge");
     for f in OUTPUTS {
         assert_eq!(
             read(one.path(), f),

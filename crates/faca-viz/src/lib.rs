@@ -47,7 +47,7 @@ pub use trajectory::{Trajectory, TrajectoryRecorder};
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
     /// Writing the output failed.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         /// The file or folder.
         path: PathBuf,
