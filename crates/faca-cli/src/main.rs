@@ -343,9 +343,7 @@ fn run(args: RunArgs) -> Result<()> {
 fn experiment(args: ExperimentArgs) -> Result<()> {
     let started = Instant::now();
     let (records, out) = match args.action {
-        Some(ExperimentAction::Merge { dirs, out }) => {
-            (faca_experiment::merge(&dirs, &out)?, out)
-        }
+        Some(ExperimentAction::Merge { dirs, out }) => (faca_experiment::merge(&dirs, &out)?, out),
         None => {
             let Some(file) = args.file else {
                 bail!("give an experiment file (e.g. experiments/paper.toml) or `merge DIR...`");
