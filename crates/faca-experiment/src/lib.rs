@@ -269,7 +269,7 @@ pub fn run(
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "paper-numbers.toml".into());
-        std::fs::copy(&from, opts.out.join(&name)).map_err(io(&from))?;
+        copy_unless_same(&from, &opts.out.join(&name))?;
         spec.paper = Some(name);
     }
     let spec_path = opts.out.join("experiment.toml");
@@ -344,6 +344,18 @@ pub fn run(
     Ok(records)
 }
 
+/// Copies `from` to `to` unless they are the same file (a plain copy onto
+/// itself would truncate it).
+fn copy_unless_same(from: &Path, to: &Path) -> Result<(), ExperimentError> {
+    if let (Ok(a), Ok(b)) = (from.canonicalize(), to.canonicalize())
+        && a == b
+    {
+        return Ok(());
+    }
+    std::fs::copy(from, to).map_err(io(from))?;
+    Ok(())
+}
+
 /// Merges shard folders into `out`: the same files one run would write.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<RunRecord>, ExperimentError> {
     let Some(first) = dirs.first() else {
@@ -354,6 +366,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<RunRecord>, ExperimentE
     let spec_path = first.join("experiment.toml");
     let spec_text = std::fs::read_to_string(&spec_path).map_err(io(&spec_path))?;
     let spec = ExperimentSpec::from_toml_str(&spec_text, &spec_path.display().to_string())?;
+    let expected = runs(&spec, spec.seeds);
     let mut by_index: BTreeMap<usize, RunRecord> = BTreeMap::new();
     for d in dirs {
         let p = d.join("experiment.toml");
@@ -366,6 +379,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<RunRecord>, ExperimentE
             )));
         }
         for r in read_records(&d.join("runs.jsonl"))? {
+            if expected
+                .get(r.index)
+                .is_none_or(|s| s.key != r.key || s.seed != r.seed)
+            {
+                return Err(ExperimentError::Other(format!(
+                    "{}: run {} is not run {} of this experiment",
+                    d.display(),
+                    r.index,
+                    r.index
+                )));
+            }
             if let Some(old) = by_index.get(&r.index)
                 && old != &r
             {
@@ -387,16 +411,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<RunRecord>, ExperimentE
     for r in &records {
         writeln!(f, "{}", serde_json::to_string(r).unwrap_or_default()).map_err(io(&jsonl))?;
     }
-    let missing = runs(&spec, spec.seeds).len() - records.len();
+    let missing = runs(&spec, spec.seeds).len().saturating_sub(records.len());
     if missing > 0 {
         eprintln!(
             "warning: {missing} runs are in none of the shards; the summary covers the others"
         );
     }
-    if let Some(p) = &spec.paper
-        && out != first.as_path()
-    {
-        std::fs::copy(first.join(p), out.join(p)).map_err(io(&first.join(p)))?;
+    if let Some(p) = &spec.paper {
+        copy_unless_same(&first.join(p), &out.join(p))?;
     }
     write_outputs(&spec, out, &records, out)?;
     Ok(records)
@@ -446,15 +468,21 @@ pub fn write_outputs(
 fn write_runs_csv(records: &[RunRecord], path: &Path) -> Result<(), ExperimentError> {
     let mut w = csv::Writer::from_path(path)
         .map_err(|e| ExperimentError::Other(format!("{}: {e}", path.display())))?;
-    let mut header = vec![
-        "scenario",
-        "agents",
-        "planner",
-        "negotiator",
-        "overrides",
-        "seed",
-        "status",
-    ];
+    // One column per overridden key (`set:KEY`), besides the joined string.
+    let parse = |o: &str| -> Vec<(String, String)> {
+        o.split(';')
+            .filter_map(|kv| kv.split_once('='))
+            .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+            .collect()
+    };
+    let keys: std::collections::BTreeSet<String> = records
+        .iter()
+        .flat_map(|r| parse(&r.key.overrides).into_iter().map(|(k, _)| k))
+        .collect();
+    let set_cols: Vec<String> = keys.iter().map(|k| format!("set:{k}")).collect();
+    let mut header = vec!["scenario", "agents", "planner", "negotiator", "overrides"];
+    header.extend(set_cols.iter().map(String::as_str));
+    header.extend(["seed", "status"]);
     header.extend(METRICS.iter().copied().filter(|m| *m != "agents_in_run"));
     header.push("message");
     let csv_err = |e: csv::Error| ExperimentError::Other(format!("{}: {e}", path.display()));
@@ -466,9 +494,17 @@ fn write_runs_csv(records: &[RunRecord], path: &Path) -> Result<(), ExperimentEr
             r.key.planner.clone(),
             r.key.negotiator.clone(),
             r.key.overrides.clone(),
-            r.seed.to_string(),
-            r.status.clone(),
         ];
+        let mine = parse(&r.key.overrides);
+        for k in &keys {
+            row.push(
+                mine.iter()
+                    .find(|(mk, _)| mk == k)
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or_default(),
+            );
+        }
+        row.extend([r.seed.to_string(), r.status.clone()]);
         for m in METRICS.iter().filter(|m| **m != "agents_in_run") {
             row.push(match (r.metric(m), *m) {
                 (None, _) => String::new(),

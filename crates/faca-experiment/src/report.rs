@@ -179,7 +179,7 @@ pub fn markdown(
     );
     let _ = writeln!(
         md,
-        "Each cell shows our mean ± the half-width of its 95% confidence interval over the runs where the metric is defined, then the paper's value in parentheses. TTG and FR are defined only for runs in which every robot arrived; `[k/N]` gives the successful runs when not all were. The paper's absolute times imply speeds of tens of m/s, faca's robots go 2 m/s: compare ratios between rows, not absolute values.\n"
+        "Each cell shows our mean ± the half-width of its 95% confidence interval over the runs where the metric is defined, then the paper's value in parentheses. TTG and FR are defined only for runs in which every robot arrived; `[k/N]` gives the successful runs when not all were. A cell with a confidence interval of 0 does not depend on the seed (the seed only draws priorities, which move nothing without negotiation): its runs are one run repeated. Claims are checked with a 5% slack on ratios and percentages. The paper's absolute times imply speeds of tens of m/s, faca's robots go 2 m/s: compare ratios between rows, not absolute values.\n"
     );
     if let Some(p) = paper
         && !p.source.is_empty()
@@ -268,25 +268,26 @@ pub fn markdown(
     md
 }
 
+/// Ratios and percentages are allowed this relative slack (5%), the same
+/// for every claim, since the paper rounds ("approximately 4x"); its own
+/// tables give 3.36 for its "3.4x" and 2.59 for its "2.6x".
+const TOLERANCE: f64 = 0.05;
+
 /// Whether our numbers support `claim`, with the numbers.
 fn verdict(spec: &ExperimentSpec, cells: &[CellSummary], claim: &Claim) -> String {
     let describe = |r: &CellRef| format!("Table {} \"{}\", n={}", r.table, r.row, r.agents);
-    let get = |r: &CellRef| -> Result<f64, String> {
+    // (mean, runs where defined, successful runs, runs)
+    let get = |r: &CellRef| -> Result<(Option<f64>, usize, usize, usize), String> {
         let cell = cell_of(spec, cells, r).ok_or_else(|| format!("{} was not run", describe(r)))?;
-        cell.metrics
-            .get(&claim.metric)
-            .map(|s| s.mean)
-            .ok_or_else(|| {
-                format!(
-                    "{} has no value of {} ({} of {} runs succeeded)",
-                    describe(r),
-                    claim.metric,
-                    cell.statuses.get("success").copied().unwrap_or(0),
-                    cell.runs
-                )
-            })
+        let s = cell.metrics.get(&claim.metric);
+        Ok((
+            s.map(|s| s.mean),
+            s.map_or(0, |s| s.n),
+            cell.statuses.get("success").copied().unwrap_or(0),
+            cell.runs,
+        ))
     };
-    let a = match get(&claim.a) {
+    let (a, na, oka, runs_a) = match get(&claim.a) {
         Ok(v) => v,
         Err(e) => return format!("cannot be checked: {e}"),
     };
@@ -295,37 +296,81 @@ fn verdict(spec: &ExperimentSpec, cells: &[CellSummary], claim: &Claim) -> Strin
         Some(Err(e)) => return format!("cannot be checked: {e}"),
         None => None,
     };
-    let (measured, ok, what) = match (claim.kind, b) {
-        (ClaimKind::RatioAtLeast, Some(b)) => {
-            (a / b, a / b >= claim.value, format!("ratio {:.2}", a / b))
-        }
-        (ClaimKind::PercentLowerAtLeast, Some(b)) => {
-            let p = 100.0 * (a - b) / a;
-            (p, p >= claim.value, format!("{p:.1}% lower"))
-        }
-        (ClaimKind::PercentHigherAtLeast, Some(b)) => {
-            let p = 100.0 * (b - a) / a;
-            (p, p >= claim.value, format!("{p:.1}% higher"))
-        }
-        (ClaimKind::RateAtLeast, _) => (a, a >= claim.value, format!("{:.0}%", 100.0 * a)),
-        (ClaimKind::RateAtMost, _) => (a, a <= claim.value, format!("{:.0}%", 100.0 * a)),
-        _ => return "cannot be checked: the claim needs a second cell".into(),
-    };
-    let _ = measured;
-    let mut v = format!(
-        "{} (ours: {what}; {} {})",
-        if ok { "supported" } else { "not supported" },
+    let cells_text = format!(
+        "{}{}",
         describe(&claim.a),
         claim
             .b
             .as_ref()
-            .map(|b| format!("vs {}", describe(b)))
+            .map(|b| format!(" vs {}", describe(b)))
             .unwrap_or_default()
     );
-    if !claim.note.is_empty() {
-        let _ = write!(v, ". {}", claim.note);
-    }
-    v
+    let note = if claim.note.is_empty() {
+        String::new()
+    } else {
+        format!(". {}", claim.note)
+    };
+    // A time or flow rate that is undefined because a cell never finished.
+    let (a, b) = match (a, b) {
+        (Some(a), Some((Some(b), nb, okb, runs_b))) => {
+            let mixed = if na != nb {
+                format!("; means over {na} and {nb} runs")
+            } else {
+                String::new()
+            };
+            let _ = (okb, runs_b);
+            (a, Some((b, mixed)))
+        }
+        (Some(a), None) => (a, None),
+        (None, Some((Some(_), _, _, _)))
+            if claim.kind == ClaimKind::RatioAtLeast && claim.metric == "ttg_mean" =>
+        {
+            return format!(
+                "supported only in the limit: the slower cell never got every robot home ({oka} of {runs_a} runs), so no ratio exists ({cells_text}){note}"
+            );
+        }
+        (_, Some((None, _, okb, runs_b))) => {
+            return format!(
+                "cannot be checked: {} has no value of {} ({okb} of {runs_b} runs succeeded) ({cells_text}){note}",
+                claim.b.as_ref().map(describe).unwrap_or_default(),
+                claim.metric
+            );
+        }
+        (None, _) => {
+            return format!(
+                "cannot be checked: {} has no value of {} ({oka} of {runs_a} runs succeeded){note}",
+                describe(&claim.a),
+                claim.metric
+            );
+        }
+    };
+    let (ok, what) = match (claim.kind, b) {
+        (ClaimKind::RatioAtLeast, Some((b, mixed))) => (
+            a / b >= claim.value * (1.0 - TOLERANCE),
+            format!("ratio {:.2}{mixed}", a / b),
+        ),
+        (ClaimKind::PercentLowerAtLeast, Some((b, mixed))) => {
+            let p = 100.0 * (a - b) / a;
+            (
+                p >= claim.value * (1.0 - TOLERANCE),
+                format!("{p:.1}% lower{mixed}"),
+            )
+        }
+        (ClaimKind::PercentHigherAtLeast, Some((b, mixed))) => {
+            let p = 100.0 * (b - a) / a;
+            (
+                p >= claim.value * (1.0 - TOLERANCE),
+                format!("{p:.1}% higher{mixed}"),
+            )
+        }
+        (ClaimKind::RateAtLeast, _) => (a >= claim.value, format!("{:.0}%", 100.0 * a)),
+        (ClaimKind::RateAtMost, _) => (a <= claim.value, format!("{:.0}%", 100.0 * a)),
+        _ => return "cannot be checked: the claim needs a second cell".into(),
+    };
+    format!(
+        "{} (ours: {what}; {cells_text}){note}",
+        if ok { "supported" } else { "not supported" }
+    )
 }
 
 /// Bar charts of TTG, MMD and FR per planner and scenario, with 95%
