@@ -1,35 +1,14 @@
 //! Every planner behind the same interface: the encounters each must
 //! resolve, and the failure modes that must be detected and reported.
 
-use faca_core::geometry::Vec2;
 use faca_core::presets::Preset;
 use faca_core::result::RunResult;
-use faca_core::scenario::{AgentSpec, Origin, Scenario};
+use faca_core::scenario::Scenario;
 use faca_negotiation::NoNegotiation;
 use faca_planners::{PlannerKind, RunToEnd, with_simulation};
 
-fn agent(id: u32, start: [f64; 2], goal: [f64; 2]) -> AgentSpec {
-    AgentSpec {
-        id,
-        role: "robot".into(),
-        mission: "test".into(),
-        start: Vec2::from(start),
-        goal: Vec2::from(goal),
-        max_speed: 2.0,
-        radius: 0.0,
-        priority: Some(3.0),
-    }
-}
-
-fn scenario(name: &str, agents: Vec<AgentSpec>) -> Scenario {
-    let mut s = Preset::Free.build(1);
-    s.name = name.into();
-    s.agents = agents;
-    s.priorities.redraw_at = None;
-    s.sim.time_limit = 120.0;
-    s.origin = Origin::Code;
-    s
-}
+mod common;
+use common::{agent, scenario};
 
 fn run(kind: PlannerKind, s: Scenario) -> RunResult {
     with_simulation(kind, s, Box::new(NoNegotiation), 0, RunToEnd).expect("valid")

@@ -5,33 +5,21 @@ use faca_core::geometry::Vec2;
 use faca_core::negotiation::Negotiator;
 use faca_core::presets::Preset;
 use faca_core::result::RunResult;
-use faca_core::scenario::{AgentSpec, Origin, Scenario};
+use faca_core::scenario::{AgentSpec, Scenario};
 use faca_core::sim::Simulation;
 use faca_negotiation::{NoNegotiation, RuleNegotiator};
 use faca_planners::Faca;
 use rayon::prelude::*;
 
+mod common;
+use common::scenario;
+
+/// A robot with the given priority (`None`: drawn from the seed).
 fn agent(id: u32, start: [f64; 2], goal: [f64; 2], priority: Option<f64>) -> AgentSpec {
     AgentSpec {
-        id,
-        role: "robot".into(),
-        mission: "test".into(),
-        start: Vec2::from(start),
-        goal: Vec2::from(goal),
-        max_speed: 2.0,
-        radius: 0.0,
         priority,
+        ..common::agent(id, start, goal)
     }
-}
-
-fn scenario(name: &str, agents: Vec<AgentSpec>) -> Scenario {
-    let mut s = Preset::Free.build(1);
-    s.name = name.into();
-    s.agents = agents;
-    s.priorities.redraw_at = None;
-    s.sim.time_limit = 120.0;
-    s.origin = Origin::Code;
-    s
 }
 
 fn negotiator(rule: bool) -> Box<dyn Negotiator> {

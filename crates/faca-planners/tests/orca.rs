@@ -4,36 +4,27 @@ use faca_core::geometry::Vec2;
 use faca_core::negotiation::Negotiator;
 use faca_core::presets::Preset;
 use faca_core::result::RunResult;
-use faca_core::scenario::{AgentSpec, Origin, Scenario};
+use faca_core::scenario::{AgentSpec, Scenario};
 use faca_core::sim::Simulation;
 use faca_core::world::Obstacle;
 use faca_negotiation::{NoNegotiation, RuleNegotiator};
 use faca_planners::{Orca, OrcaParams};
 use rayon::prelude::*;
 
+mod common;
+
 fn agent(id: u32, start: [f64; 2], goal: [f64; 2], radius: f64) -> AgentSpec {
     AgentSpec {
-        id,
-        role: "robot".into(),
-        mission: "test".into(),
-        start: Vec2::from(start),
-        goal: Vec2::from(goal),
-        max_speed: 2.0,
         radius,
-        priority: Some(3.0),
+        ..common::agent(id, start, goal)
     }
 }
 
 /// A free world with the given agents; agents see as far as ORCA's
 /// default neighbour distance (15 m).
 fn scenario(name: &str, agents: Vec<AgentSpec>) -> Scenario {
-    let mut s = Preset::Free.build(1);
-    s.name = name.into();
-    s.agents = agents;
-    s.priorities.redraw_at = None;
-    s.sim.time_limit = 120.0;
+    let mut s = common::scenario(name, agents);
     s.sim.sensing_range = 15.0;
-    s.origin = Origin::Code;
     s
 }
 
