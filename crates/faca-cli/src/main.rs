@@ -38,9 +38,48 @@ enum Command {
     Scenario(ScenarioArgs),
     /// Run several planners on the same scenario and draw them side by side.
     Compare(CompareArgs),
+    /// Time the step loop (setup excluded): agent-steps per second, ns per
+    /// agent-step and the share of each phase.
+    Bench(BenchArgs),
     /// Run an experiment file (cells x seeds, in parallel) and write runs.csv,
     /// summary.csv, summary.json and report.md; or merge shard outputs.
     Experiment(ExperimentArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct BenchArgs {
+    /// Scenario file (TOML). Without it, a preset is run.
+    #[arg(value_name = "SCENARIO.toml", conflicts_with = "preset")]
+    scenario: Option<PathBuf>,
+    /// Local planner.
+    #[arg(long, value_enum, default_value = "faca")]
+    planner: PlannerArg,
+    /// Built-in scenario when no file is given [default: circle].
+    #[arg(long, value_enum)]
+    preset: Option<PresetArg>,
+    /// Number of agents of the preset.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1000,
+        conflicts_with = "scenario"
+    )]
+    agents: usize,
+    /// Steps to time (fewer if the run ends first).
+    #[arg(long, value_name = "S", default_value_t = 100)]
+    steps: u64,
+    /// Planning threads [default: all cores].
+    #[arg(long, value_name = "T")]
+    threads: Option<usize>,
+    /// Negotiation backend.
+    #[arg(long, value_enum, default_value = "none")]
+    negotiator: NegotiatorArg,
+    /// Override a scenario value (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -246,6 +285,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Run(args) => run(args),
         Command::Experiment(args) => experiment(args),
         Command::Compare(args) => compare(args),
+        Command::Bench(args) => bench(args),
         Command::Scenario(args) => {
             let s = Preset::from(args.preset)
                 .try_build(args.agents)
@@ -461,6 +501,104 @@ fn negotiator_of(n: NegotiatorArg) -> Result<Box<dyn faca_core::negotiation::Neg
         NegotiatorArg::Rule => faca_negotiation::by_name("rule"),
     }
     .context("negotiator not built in")
+}
+
+/// Steps a simulation `steps` times and times the loop only.
+struct Bench {
+    steps: u64,
+}
+
+/// What `faca bench` measures.
+#[derive(Debug, serde::Serialize)]
+struct BenchReport {
+    planner: String,
+    scenario: String,
+    agents: usize,
+    threads: usize,
+    steps: u64,
+    agent_steps: u64,
+    wall_s: f64,
+    agent_steps_per_s: f64,
+    ns_per_agent_step: f64,
+    phases_s: faca_core::sim::PhaseTiming,
+}
+
+impl SimVisitor for Bench {
+    type Output = BenchReport;
+
+    fn visit<P: Planner>(self, mut sim: Simulation<P>) -> BenchReport {
+        let started = Instant::now();
+        let mut steps = 0;
+        while steps < self.steps && !sim.is_done() {
+            sim.step();
+            steps += 1;
+        }
+        let wall_s = started.elapsed().as_secs_f64();
+        let phases_s = sim.timing();
+        let agents = sim.agents().len();
+        let scenario = sim.scenario().name.clone();
+        let result = sim.finish();
+        BenchReport {
+            planner: result.planner,
+            scenario,
+            agents,
+            threads: rayon::current_num_threads(),
+            steps,
+            agent_steps: result.agent_steps,
+            wall_s,
+            agent_steps_per_s: result.agent_steps as f64 / wall_s.max(1e-12),
+            ns_per_agent_step: 1e9 * wall_s / (result.agent_steps.max(1) as f64),
+            phases_s,
+        }
+    }
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    if let Some(t) = args.threads {
+        if t == 0 {
+            bail!("--threads 0: need at least one thread");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("cannot start the thread pool")?;
+    }
+    let preset = Some(args.preset.unwrap_or(PresetArg::Circle));
+    let scenario = scenario_from(&args.scenario, preset, Some(args.agents), &args.overrides)?;
+    let r = with_simulation(
+        args.planner.into(),
+        scenario,
+        negotiator_of(args.negotiator)?,
+        0,
+        Bench { steps: args.steps },
+    )?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&r).context("cannot serialise")?
+        );
+        return Ok(());
+    }
+    println!(
+        "{} on `{}`, {} agents, {} threads: {} steps, {} agent-steps in {:.3} s",
+        r.planner, r.scenario, r.agents, r.threads, r.steps, r.agent_steps, r.wall_s
+    );
+    println!(
+        "{:.0} agent-steps/s, {:.0} ns per agent-step",
+        r.agent_steps_per_s, r.ns_per_agent_step
+    );
+    let p = r.phases_s;
+    let total = p.total().max(1e-12);
+    for (name, v) in [
+        ("neighbour search", p.neighbours),
+        ("negotiation", p.negotiation),
+        ("planning", p.planning),
+        ("integration", p.integration),
+        ("metrics", p.metrics),
+    ] {
+        println!("  {name:<17} {:>6.1}%  ({v:.3} s)", 100.0 * v / total);
+    }
+    Ok(())
 }
 
 fn compare(args: CompareArgs) -> Result<()> {

@@ -405,3 +405,39 @@ fn pictures_of_a_run_and_a_comparison_are_written() {
         stderr(&o)
     );
 }
+
+#[test]
+fn bench_times_the_step_loop_and_its_phases() {
+    let o = faca(&["bench", "--agents", "200", "--steps", "5", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(v["steps"], 5);
+    assert_eq!(v["agent_steps"], 1000);
+    assert!(v["agent_steps_per_s"].as_f64().is_some_and(|x| x > 0.0));
+    for phase in [
+        "neighbours",
+        "negotiation",
+        "planning",
+        "integration",
+        "metrics",
+    ] {
+        assert!(
+            v["phases_s"][phase].as_f64().is_some_and(|x| x >= 0.0),
+            "{phase}"
+        );
+    }
+    let o = faca(&[
+        "bench",
+        "--planner",
+        "orca",
+        "--agents",
+        "100",
+        "--steps",
+        "3",
+    ]);
+    assert!(
+        o.status.success() && stdout(&o).contains("ns per agent-step"),
+        "{}",
+        stdout(&o)
+    );
+}

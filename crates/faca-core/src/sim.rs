@@ -68,6 +68,7 @@ pub struct Simulation<P: Planner> {
     max_speed: f64,
     /// Agent-steps actually planned (active agents only).
     agent_steps: u64,
+    timing: PhaseTiming,
     events: Vec<Event>,
     next_event: usize,
     priority_log: Vec<PriorityEvent>,
@@ -208,6 +209,7 @@ impl<P: Planner> Simulation<P> {
             arrived_before: vec![false; n],
             max_speed,
             agent_steps: 0,
+            timing: PhaseTiming::default(),
             events,
             next_event: 0,
             priority_log: Vec::new(),
@@ -266,6 +268,7 @@ impl<P: Planner> Simulation<P> {
     /// Advances the world by one step `dt`.
     pub fn step(&mut self) {
         let t = self.time();
+        let mut clock = PhaseClock::start();
         self.apply_schedule(t);
         let profiles = Profiles {
             info: &self.info,
@@ -273,14 +276,17 @@ impl<P: Planner> Simulation<P> {
             versions: &self.versions,
         };
         self.hub.deliver(t, &*self.negotiator, &profiles);
+        clock.lap(&mut self.timing.negotiation);
 
         self.index();
+        clock.lap(&mut self.timing.neighbours);
         let leave = self.scenario.sim.arrived_agents_leave;
         let arrived = &self.arrived_at;
         self.rec
             .observe(&self.grid, &self.positions, &self.radii, |i| {
                 !(leave && arrived[i].is_some())
             });
+        clock.lap(&mut self.timing.metrics);
 
         let conflicts = self.plan(t);
         for &(i, j) in &conflicts {
@@ -288,14 +294,17 @@ impl<P: Planner> Simulation<P> {
                 .conflict_pairs
                 .insert(ordered(self.ids[i], self.ids[j]));
         }
+        clock.lap(&mut self.timing.planning);
         let profiles = Profiles {
             info: &self.info,
             agents: &self.agents,
             versions: &self.versions,
         };
         self.hub.start(t, &conflicts, &*self.negotiator, &profiles);
+        clock.lap(&mut self.timing.negotiation);
 
         self.integrate(t);
+        clock.lap(&mut self.timing.integration);
         // Continuous-time safety check of the motion just made, against the
         // grid of the step's start positions (which still holds the agents
         // that arrived during the step).
@@ -313,7 +322,14 @@ impl<P: Planner> Simulation<P> {
             self.max_speed * dt,
             |i| !(leave && self.arrived_before[i]),
         );
+        clock.lap(&mut self.timing.metrics);
         self.step += 1;
+    }
+
+    /// Wall-clock time spent so far in each phase of the step. Kept out of
+    /// the run's result, which must not depend on the machine.
+    pub fn timing(&self) -> PhaseTiming {
+        self.timing
     }
 
     fn index(&mut self) {
@@ -591,6 +607,43 @@ impl<P: Planner> Simulation<P> {
             invalid_commands: self.rec.invalid_commands,
             planner_fallbacks: self.rec.planner_fallbacks,
         }
+    }
+}
+
+/// Wall-clock seconds spent in each phase of [`Simulation::step`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct PhaseTiming {
+    /// Rebuilding the neighbour grid.
+    pub neighbours: f64,
+    /// The priority schedule and the negotiation protocol (delivering
+    /// messages, opening dialogues).
+    pub negotiation: f64,
+    /// Gathering each agent's view and running the planner (parallel).
+    pub planning: f64,
+    /// Moving the agents, arrivals, wall and obstacle checks.
+    pub integration: f64,
+    /// Distances, collisions (continuous-time) and conflict bookkeeping.
+    pub metrics: f64,
+}
+
+impl PhaseTiming {
+    /// The sum of all phases (s).
+    pub fn total(&self) -> f64 {
+        self.neighbours + self.negotiation + self.planning + self.integration + self.metrics
+    }
+}
+
+struct PhaseClock(std::time::Instant);
+
+impl PhaseClock {
+    fn start() -> Self {
+        Self(std::time::Instant::now())
+    }
+
+    fn lap(&mut self, into: &mut f64) {
+        let now = std::time::Instant::now();
+        *into += (now - self.0).as_secs_f64();
+        self.0 = now;
     }
 }
 
