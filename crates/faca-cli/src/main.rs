@@ -269,6 +269,20 @@ struct ScenarioArgs {
     agents: usize,
 }
 
+/// `println!` that ends the program quietly when stdout is closed early
+/// (`faca ... | head`), instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        let mut out = std::io::stdout().lock();
+        if let Err(e) = writeln!(out, $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            return Err(anyhow::Error::new(e).context("cannot write to stdout"));
+        }
+    }};
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
@@ -290,7 +304,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             let s = Preset::from(args.preset)
                 .try_build(args.agents)
                 .map_err(anyhow::Error::msg)?;
-            print!("{}", s.to_toml());
+            say!("{}", s.to_toml().trim_end());
             Ok(())
         }
     }
@@ -422,7 +436,7 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     for r in &records {
         *statuses.entry(r.status.as_str()).or_insert(0) += 1;
     }
-    println!(
+    say!(
         "{} runs in {wall:.1} s ({:.1} runs/s): {}",
         records.len(),
         records.len() as f64 / wall.max(1e-9),
@@ -432,7 +446,7 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!(
+    say!(
         "wrote {}/{{runs.csv, summary.csv, summary.json, report.md}}",
         out.display()
     );
@@ -573,19 +587,26 @@ fn bench(args: BenchArgs) -> Result<()> {
         Bench { steps: args.steps },
     )?;
     if args.json {
-        println!(
+        say!(
             "{}",
             serde_json::to_string_pretty(&r).context("cannot serialise")?
         );
         return Ok(());
     }
-    println!(
+    say!(
         "{} on `{}`, {} agents, {} threads: {} steps, {} agent-steps in {:.3} s",
-        r.planner, r.scenario, r.agents, r.threads, r.steps, r.agent_steps, r.wall_s
+        r.planner,
+        r.scenario,
+        r.agents,
+        r.threads,
+        r.steps,
+        r.agent_steps,
+        r.wall_s
     );
-    println!(
+    say!(
         "{:.0} agent-steps/s, {:.0} ns per agent-step",
-        r.agent_steps_per_s, r.ns_per_agent_step
+        r.agent_steps_per_s,
+        r.ns_per_agent_step
     );
     let p = r.phases_s;
     let total = p.total().max(1e-12);
@@ -596,7 +617,7 @@ fn bench(args: BenchArgs) -> Result<()> {
         ("integration", p.integration),
         ("metrics", p.metrics),
     ] {
-        println!("  {name:<17} {:>6.1}%  ({v:.3} s)", 100.0 * v / total);
+        say!("  {name:<17} {:>6.1}%  ({v:.3} s)", 100.0 * v / total);
     }
     Ok(())
 }
@@ -620,7 +641,7 @@ fn compare(args: CompareArgs) -> Result<()> {
             },
         )??;
         let m = &run.metrics;
-        println!(
+        say!(
             "{:<6} success {} ({}/{} arrived), ttg_mean {}, mmd {}",
             run.planner,
             m.success,
@@ -634,6 +655,6 @@ fn compare(args: CompareArgs) -> Result<()> {
     let panels: Vec<(&RunResult, &faca_viz::Trajectory)> =
         runs.iter().map(|(r, t)| (r, t)).collect();
     faca_viz::compare(&panels, &args.plot, &faca_viz::PlotOptions::default())?;
-    println!("wrote {}", args.plot.display());
+    say!("wrote {}", args.plot.display());
     Ok(())
 }

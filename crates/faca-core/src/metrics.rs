@@ -3,6 +3,7 @@
 
 use std::collections::{BTreeSet, HashSet};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Vec2;
@@ -95,37 +96,46 @@ impl Recorder {
     }
 
     /// Updates each agent's minimum distance with its nearest neighbour in
-    /// the sampled state (exact, from the grid).
+    /// the sampled state (exact, from the grid). Parallel over agents; each
+    /// writes only its own slot, so the result does not depend on threads.
     pub fn observe(
         &mut self,
         grid: &Grid,
         positions: &[Vec2],
         radii: &[f64],
-        present: impl Fn(usize) -> bool,
+        present: impl Fn(usize) -> bool + Sync,
     ) {
-        for i in 0..positions.len() {
-            if !present(i) {
-                continue;
-            }
-            let p = positions[i];
-            let Some((_, dc)) = grid.nearest(positions, p, i) else {
-                continue;
-            };
-            // With equal radii the nearest centre is the nearest surface.
-            // Otherwise any closer surface has its centre within dc + r_max.
-            let best = if self.uniform_radius {
-                dc - 2.0 * radii[i]
-            } else {
-                let mut best = f64::INFINITY;
-                grid.for_each_within(positions, p, dc + self.r_max, |j, d2| {
-                    if j != i {
-                        best = best.min(d2.sqrt() - radii[i] - radii[j]);
+        let (uniform, r_max) = (self.uniform_radius, self.r_max);
+        self.min_dist
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, mins)| {
+                for (k, m) in mins.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    if !present(i) {
+                        continue;
                     }
-                });
-                best
-            };
-            self.min_dist[i] = self.min_dist[i].min(best);
-        }
+                    let p = positions[i];
+                    let Some((_, dc)) = grid.nearest(positions, p, i) else {
+                        continue;
+                    };
+                    // With equal radii the nearest centre is the nearest
+                    // surface. Otherwise any closer surface has its centre
+                    // within dc + r_max.
+                    let best = if uniform {
+                        dc - 2.0 * radii[i]
+                    } else {
+                        let mut best = f64::INFINITY;
+                        grid.for_each_within(positions, p, dc + r_max, |j, d2| {
+                            if j != i {
+                                best = best.min(d2.sqrt() - radii[i] - radii[j]);
+                            }
+                        });
+                        best
+                    };
+                    *m = m.min(best);
+                }
+            });
     }
 
     /// Checks one step of motion, `from -> to` for every agent, in
@@ -133,6 +143,11 @@ impl Recorder {
     /// their straight-line motion updates minimum distances and collisions,
     /// so robots cannot pass through each other between samples. `grid`
     /// indexes `from`; `max_step` bounds any agent's displacement.
+    ///
+    /// Parallel over agents: each agent computes its own pairs (the
+    /// closest approach is bit-identical from either side, by symmetry) and
+    /// writes only its own minimum; collisions are gathered per chunk and
+    /// merged in agent order.
     #[allow(clippy::too_many_arguments)]
     pub fn observe_motion(
         &mut self,
@@ -143,47 +158,69 @@ impl Recorder {
         radii: &[f64],
         ids: &[u32],
         max_step: f64,
-        present: impl Fn(usize) -> bool,
+        present: impl Fn(usize) -> bool + Sync,
     ) {
-        let thr_max = (2.0 * self.r_max).max(self.collision_distance);
+        let collision_distance = self.collision_distance;
+        let thr_max = (2.0 * self.r_max).max(collision_distance);
         let reach = thr_max + 2.0 * max_step;
-        for i in 0..from.len() {
-            if !present(i) {
-                continue;
-            }
-            grid.for_each_within(from, from[i], reach, |j, _| {
-                if j <= i {
-                    return;
-                }
-                let p = from[i] - from[j];
-                let w = (to[i] - from[i]) - (to[j] - from[j]);
-                let ww = w.length_squared();
-                let s = if ww > 0.0 {
-                    (-p.dot(w) / ww).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let closest = (p + w * s).length();
-                let surface = closest - radii[i] - radii[j];
-                self.min_dist[i] = self.min_dist[i].min(surface);
-                self.min_dist[j] = self.min_dist[j].min(surface);
-                let thr = (radii[i] + radii[j]).max(self.collision_distance);
-                // A nanometre of slack: two robots that graze at exactly
-                // their combined radius (ORCA does) have not collided.
-                if closest < thr - 1e-9 && self.collisions.insert(ordered(ids[i], ids[j])) {
-                    let at =
-                        (from[i] + (to[i] - from[i]) * s + from[j] + (to[j] - from[j]) * s) / 2.0;
-                    self.events.push(SafetyEvent {
-                        t,
-                        kind: "collision".into(),
-                        agents: vec![ids[i], ids[j]],
-                        at,
+        let found: Vec<Vec<((u32, u32), SafetyEvent)>> = self
+            .min_dist
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, mins)| {
+                let mut found = Vec::new();
+                for (k, m) in mins.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    if !present(i) {
+                        continue;
+                    }
+                    grid.for_each_within(from, from[i], reach, |j, _| {
+                        if j == i {
+                            return;
+                        }
+                        let p = from[i] - from[j];
+                        let w = (to[i] - from[i]) - (to[j] - from[j]);
+                        let ww = w.length_squared();
+                        let s = if ww > 0.0 {
+                            (-p.dot(w) / ww).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        let closest = (p + w * s).length();
+                        *m = m.min(closest - radii[i] - radii[j]);
+                        let thr = (radii[i] + radii[j]).max(collision_distance);
+                        // A nanometre of slack: two robots that graze at
+                        // exactly their combined radius (ORCA does) have not
+                        // collided.
+                        if j > i && closest < thr - 1e-9 {
+                            let at =
+                                (from[i] + (to[i] - from[i]) * s + from[j] + (to[j] - from[j]) * s)
+                                    / 2.0;
+                            found.push((
+                                ordered(ids[i], ids[j]),
+                                SafetyEvent {
+                                    t,
+                                    kind: "collision".into(),
+                                    agents: vec![ids[i], ids[j]],
+                                    at,
+                                },
+                            ));
+                        }
                     });
                 }
-            });
+                found
+            })
+            .collect();
+        for (pair, event) in found.into_iter().flatten() {
+            if self.collisions.insert(pair) {
+                self.events.push(event);
+            }
         }
     }
 }
+
+/// Agents per parallel chunk in the metric passes.
+const CHUNK: usize = 512;
 
 pub(crate) fn ordered(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
