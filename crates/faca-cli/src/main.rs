@@ -334,8 +334,9 @@ fn scenario_from(
     Ok(base.with_overrides(overrides)?)
 }
 
-fn run(args: RunArgs) -> Result<()> {
-    if let Some(t) = args.threads {
+/// Sizes rayon's global pool (`--threads`); all cores when absent.
+fn init_threads(threads: Option<usize>) -> Result<()> {
+    if let Some(t) = threads {
         if t == 0 {
             bail!("--threads 0: need at least one thread");
         }
@@ -344,6 +345,11 @@ fn run(args: RunArgs) -> Result<()> {
             .build_global()
             .context("cannot start the thread pool")?;
     }
+    Ok(())
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    init_threads(args.threads)?;
     let scenario = load_scenario(&args)?;
     let negotiator = negotiator_of(args.negotiator)?;
     let mut trace = match &args.trace {
@@ -568,15 +574,7 @@ impl SimVisitor for Bench {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
-    if let Some(t) = args.threads {
-        if t == 0 {
-            bail!("--threads 0: need at least one thread");
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-            .context("cannot start the thread pool")?;
-    }
+    init_threads(args.threads)?;
     let preset = Some(args.preset.unwrap_or(PresetArg::Circle));
     let scenario = scenario_from(&args.scenario, preset, Some(args.agents), &args.overrides)?;
     let r = with_simulation(

@@ -231,6 +231,17 @@ impl StaticWorld {
         }
     }
 
+    /// The point to steer to: [`StaticWorld::route_target`]'s when
+    /// `subgoals` is on, the goal itself otherwise (for planners that can
+    /// switch the gap subgoals off).
+    pub fn steer_point(&self, pos: Vec2, goal: Vec2, subgoals: bool) -> Vec2 {
+        if subgoals {
+            self.route_target(pos, goal).point
+        } else {
+            goal
+        }
+    }
+
     /// The gap nearest to `p`, if any wall has one.
     pub fn nearest_gap(&self, p: Vec2) -> Option<GapRef> {
         self.walls

@@ -127,11 +127,7 @@ impl Planner for Apf {
     fn plan(&self, view: &AgentView<'_>, _: &mut ()) -> Command {
         let p = &self.params;
         let me = view.agent;
-        let target = if p.subgoals {
-            view.world.route_target(me.pos, me.goal).point
-        } else {
-            me.goal
-        };
+        let target = view.world.steer_point(me.pos, me.goal, p.subgoals);
         let to = target - me.pos;
         let d = to.length();
         let mut f = if d > p.d_star {

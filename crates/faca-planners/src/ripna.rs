@@ -186,11 +186,7 @@ impl Planner for Ripna {
     fn plan(&self, view: &AgentView<'_>, heading: &mut Option<f64>) -> Command {
         let p = &self.params;
         let me = view.agent;
-        let target = if p.subgoals {
-            view.world.route_target(me.pos, me.goal).point
-        } else {
-            me.goal
-        };
+        let target = view.world.steer_point(me.pos, me.goal, p.subgoals);
         let to = target - me.pos;
         let goal_dist = (me.goal - me.pos).length();
         let wanted = to.y.atan2(to.x);
